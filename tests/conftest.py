@@ -27,3 +27,17 @@ def assets() -> Path:
     if not ASSETS.is_dir():
         pytest.skip(f"third-party assets not found at {ASSETS}")
     return ASSETS
+
+
+def pytest_addoption(parser):
+    parser.addoption(
+        "--refresh-baselines",
+        action="store_true",
+        default=False,
+        help="image regression: overwrite tests/baseline/*.png with the images drawn now",
+    )
+
+
+def pytest_configure(config):
+    if config.getoption("--refresh-baselines", default=False):
+        os.environ["ANIMLIB_REFRESH_BASELINES"] = "1"

@@ -1,0 +1,302 @@
+"""Tests for animlib.skinning: rigid, LBS, DQS, log-matrix and spherical blending."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from animlib import dualquat as dq
+from animlib import quaternion as quat
+from animlib import skinning as sk
+
+ROTATION_METHODS = [sk.dqs, sk.log_matrix, sk.spherical]
+ALL_METHODS = [sk.rigid, sk.lbs, *ROTATION_METHODS]
+seeds = st.integers(0, 2**32 - 1)
+
+
+def _rigid(q, t):
+    m = np.zeros(np.shape(q)[:-1] + (4, 4))
+    m[..., :3, :3] = quat.to_matrix(q)
+    m[..., :3, 3] = t
+    m[..., 3, 3] = 1.0
+    return m
+
+
+def _random_case(rng, v=200, j=5, k=3, angle=np.pi):
+    verts = rng.normal(size=(v, 3))
+    joints = np.stack([rng.choice(j, size=k, replace=False) for _ in range(v)])
+    w = rng.random((v, k)) + 0.05
+    w /= w.sum(axis=1, keepdims=True)
+    axes = rng.normal(size=(j, 3))
+    q = quat.from_axis_angle(axes / np.linalg.norm(axes, axis=1, keepdims=True),
+                             rng.uniform(-angle, angle, j))
+    pal = _rigid(q, rng.normal(size=(j, 3)))
+    return verts, joints, w, pal
+
+
+def _ring(n=32, radius=1.0, x=0.0):
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    return np.stack([np.full(n, x), radius * np.cos(a), radius * np.sin(a)], axis=1)
+
+
+def _twist_palette(theta):
+    pal = np.tile(np.eye(4), (2, 1, 1))
+    pal[1, :3, :3] = quat.to_matrix(quat.from_axis_angle([1.0, 0, 0], theta))
+    return pal
+
+
+# ----------------------------------------------------------------- identities
+
+
+@pytest.mark.parametrize("method", ALL_METHODS)
+def test_bind_pose_returns_the_mesh(method):
+    rng = np.random.default_rng(0)
+    v, j, w, _ = _random_case(rng)
+    n = rng.normal(size=v.shape)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    out, nout = method(v, j, w, np.tile(np.eye(4), (5, 1, 1)), n)
+    np.testing.assert_allclose(out, v, atol=1e-13)
+    np.testing.assert_allclose(nout, n, atol=1e-13)
+    # a palette built from bind matrices: F(j) = A(j)
+    bind = _random_case(rng)[3]
+    pal = sk.palette(bind, np.linalg.inv(bind))
+    np.testing.assert_allclose(method(v, j, w, pal), v, atol=1e-10)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seeds)
+def test_one_joint_is_rigid(seed):
+    rng = np.random.default_rng(seed)
+    v, j, w, pal = _random_case(rng, v=50)
+    j1 = np.full_like(j, 2)           # every influence on joint 2
+    expect = v @ pal[2, :3, :3].T + pal[2, :3, 3]
+    for method in ALL_METHODS:
+        np.testing.assert_allclose(method(v, j1, w, pal), expect, atol=1e-10,
+                                   err_msg=method.__name__)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seeds)
+def test_dqs_sign_invariance(seed):
+    rng = np.random.default_rng(seed)
+    v, j, w, pal = _random_case(rng, v=60)
+    d = dq.from_matrix(pal)
+    ref = sk.dqs(v, j, w, pal)
+    np.testing.assert_allclose(sk.dqs(v, j, w, d), ref, atol=1e-10)
+    flips = np.where(rng.random(len(d)) < 0.5, -1.0, 1.0)
+    flips[0], flips[1] = -1.0, 1.0
+    np.testing.assert_allclose(sk.dqs(v, j, w, d * flips[:, None]), ref, atol=1e-10)
+    # the same flips without hemisphere alignment change the answer
+    assert not np.allclose(sk.dqs(v, j, w, d * flips[:, None], shortest=False), ref, atol=1e-6)
+
+
+@pytest.mark.parametrize("method", ROTATION_METHODS)
+def test_small_rotations_agree_with_lbs(method):
+    # the blends differ from LBS only at second order in the rotation angle
+    rng = np.random.default_rng(1)
+    errs = []
+    for eps in (1e-2, 1e-3):
+        v, j, w, pal = _random_case(np.random.default_rng(2), angle=eps)
+        pal[:, :3, 3] *= eps
+        errs.append(np.abs(method(v, j, w, pal) - sk.lbs(v, j, w, pal)).max())
+    assert errs[1] < 1e-5
+    assert errs[1] < errs[0] / 50          # quadratic: ×100 smaller for ×10 smaller angle
+    del rng
+
+
+def test_rotation_methods_move_vertices_rigidly():
+    # DQS, log-matrix and spherical give each vertex a rigid motion: a vertex's
+    # own blended transform preserves the distance of its neighbours
+    rng = np.random.default_rng(5)
+    v, j, w, pal = _random_case(rng, v=100)
+    for method in ROTATION_METHODS:
+        dv = 1e-6 * rng.normal(size=v.shape)
+        moved = method(v + dv, j, w, pal) - method(v, j, w, pal)
+        np.testing.assert_allclose(np.linalg.norm(moved, axis=1), np.linalg.norm(dv, axis=1),
+                                   rtol=1e-4, err_msg=method.__name__)
+
+
+# --------------------------------------------------------------- candy wrapper
+
+
+@pytest.mark.parametrize("theta", [0.3, np.pi / 2, 2.0, np.pi, 4.0, 1.9 * np.pi])
+def test_candy_wrapper_mid_ring(theta):
+    v = _ring(48, radius=1.5)
+    j = np.tile([0, 1], (len(v), 1))
+    w = np.full((len(v), 2), 0.5)
+    pal = _twist_palette(theta)
+    r_lbs = np.linalg.norm(sk.lbs(v, j, w, pal)[:, 1:], axis=1)
+    np.testing.assert_allclose(r_lbs, 1.5 * abs(np.cos(theta / 2)), atol=1e-12)
+    for method in ROTATION_METHODS:
+        r = np.linalg.norm(method(v, j, w, pal)[:, 1:], axis=1)
+        np.testing.assert_allclose(r, 1.5, atol=1e-12, err_msg=method.__name__)
+
+
+def test_twist_spreading_reduces_lbs_loss():
+    theta = 0.9 * np.pi
+    q = quat.from_axis_angle([1.0, 0, 0], theta)
+    step = sk.twist_fraction(q, [1.0, 0, 0], 1 / 3)          # three helpers share it
+    v = _ring(40)
+    j = np.tile([0, 1], (len(v), 1))
+    w = np.full((len(v), 2), 0.5)
+    pal = np.tile(np.eye(4), (2, 1, 1))
+    pal[1, :3, :3] = quat.to_matrix(step)
+    r = np.linalg.norm(sk.lbs(v, j, w, pal)[:, 1:], axis=1)
+    np.testing.assert_allclose(r, abs(np.cos(theta / 6)), atol=1e-12)
+    # three steps compose to the whole twist
+    total = quat.mul(quat.mul(step, step), step)
+    assert min(np.abs(total - q).max(), np.abs(total + q).max()) < 1e-12
+
+
+def test_swing_twist_decomposition():
+    rng = np.random.default_rng(8)
+    q = quat.normalize(rng.normal(size=(50, 4)))
+    axis = np.array([0.0, 1.0, 0.0])
+    swing, twist = sk.swing_twist(q, axis)
+    np.testing.assert_allclose(quat.mul(swing, twist), q, atol=1e-12)
+    np.testing.assert_allclose(twist[:, [1, 3]], 0.0, atol=1e-12)      # about the axis only
+    np.testing.assert_allclose(swing[:, 2], 0.0, atol=1e-12)           # no component along it
+    np.testing.assert_allclose(sk.twist_fraction(q, axis, 1.0), twist * np.sign(twist[:, :1]),
+                               atol=1e-12)
+    # a 180° swing: the twist is undefined and the identity is returned
+    s, t = sk.swing_twist(quat.from_axis_angle([1.0, 0, 0], np.pi), axis)
+    np.testing.assert_allclose(t, [1, 0, 0, 0], atol=1e-12)
+
+
+def test_dqs_keeps_volume_under_twist_lbs_loses_it():
+    # a closed tube: two rings plus caps is enough for the volume trend
+    from animlib import models_mesh as models
+
+    mesh = models.candy_cylinder(n_bones=2)
+    pal = models.twist_palette(mesh, np.pi * 0.9)
+    v0 = sk.mesh_volume(mesh.vertices, mesh.faces)
+    v_lbs = sk.mesh_volume(sk.lbs(mesh.vertices, mesh.joints, mesh.weights, pal), mesh.faces)
+    v_dqs = sk.mesh_volume(sk.dqs(mesh.vertices, mesh.joints, mesh.weights, pal), mesh.faces)
+    assert v_lbs < 0.85 * v0
+    assert abs(v_dqs - v0) < 0.02 * v0
+
+
+def test_mesh_volume_of_a_cube():
+    v = np.array([[x, y, z] for x in (0, 2) for y in (0, 2) for z in (0, 2)], float)
+    f = np.array([[0, 2, 3], [0, 3, 1], [4, 5, 7], [4, 7, 6], [0, 1, 5], [0, 5, 4],
+                  [2, 6, 7], [2, 7, 3], [0, 4, 6], [0, 6, 2], [1, 3, 7], [1, 7, 5]])[:, ::-1]
+    assert sk.mesh_volume(v, f) == pytest.approx(8.0)
+
+
+# ------------------------------------------------------------- scale, normals
+
+
+@pytest.mark.parametrize("method", ROTATION_METHODS)
+def test_two_phase_scale(method):
+    # one scaled joint: the answer is the matrix itself, M v
+    rng = np.random.default_rng(9)
+    v, j, w, pal = _random_case(rng, v=30)
+    pal[:, :3, :3] = pal[:, :3, :3] @ np.diag([1.5, 0.5, 2.0])
+    one = np.zeros_like(j)
+    np.testing.assert_allclose(method(v, one, w, pal), v @ pal[0, :3, :3].T + pal[0, :3, 3],
+                               atol=1e-10)
+
+
+def test_normals_follow_rotation_and_stay_unit():
+    rng = np.random.default_rng(10)
+    v, j, w, pal = _random_case(rng, v=40)
+    n = rng.normal(size=v.shape)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    one = np.full_like(j, 1)
+    for method in ALL_METHODS:
+        _, nout = method(v, one, w, pal, n)
+        np.testing.assert_allclose(nout, n @ pal[1, :3, :3].T, atol=1e-10)
+        _, nout = method(v, j, w, pal, n)
+        np.testing.assert_allclose(np.linalg.norm(nout, axis=1), 1.0, atol=1e-12)
+    # a non-uniform scale: normals use the inverse transpose
+    s = np.tile(np.eye(4), (2, 1, 1))
+    s[:, 0, 0] = 3.0
+    _, nout = sk.lbs(np.zeros((1, 3)), [[0]], [[1.0]], s, [[1.0, 1.0, 0.0]])
+    np.testing.assert_allclose(nout, [[1 / np.sqrt(10), 3 / np.sqrt(10), 0.0]], atol=1e-12)
+
+
+def test_rigid_takes_the_strongest_joint():
+    v = np.array([[1.0, 0, 0], [0, 1.0, 0]])
+    pal = np.tile(np.eye(4), (3, 1, 1))
+    pal[1, :3, 3] = [10.0, 0, 0]
+    pal[2, :3, 3] = [0, 10.0, 0]
+    out = sk.rigid(v, [[1, 2], [1, 2]], [[0.6, 0.4], [0.3, 0.7]], pal)
+    np.testing.assert_allclose(out, [[11.0, 0, 0], [0, 11.0, 0]])
+    np.testing.assert_allclose(sk.rigid(v, [2, 1], None, pal), [[1.0, 10, 0], [10.0, 1, 0]])
+
+
+def test_lbs_matrices_match_lbs():
+    rng = np.random.default_rng(11)
+    v, j, w, pal = _random_case(rng, v=20)
+    m = sk.lbs_matrices(j, w, pal)
+    np.testing.assert_allclose(np.einsum("vij,vj->vi", m[:, :, :3], v) + m[:, :, 3],
+                               sk.lbs(v, j, w, pal), atol=1e-12)
+    # the candy wrapper's blended matrix is singular at 180°
+    m = sk.lbs_matrices([[0, 1]], [[0.5, 0.5]], _twist_palette(np.pi))
+    assert abs(np.linalg.det(m[0, :, :3])) < 1e-12
+
+
+# -------------------------------------------------------------------- weights
+
+
+def test_weight_validation_names_the_vertex():
+    j = np.array([[0, 1], [1, 2], [0, 2]])
+    with pytest.raises(ValueError, match=r"weights: vertex 1 weights sum to 0\.9"):
+        sk.validate_weights(j, [[0.5, 0.5], [0.5, 0.4], [1.0, 0.0]])
+    with pytest.raises(ValueError, match="weights: vertex 2 has a negative weight"):
+        sk.validate_weights(j, [[0.5, 0.5], [0.5, 0.5], [1.2, -0.2]])
+    with pytest.raises(ValueError, match="joints: vertex 1 influence 1 refers to joint 2"):
+        sk.validate_weights(j, [[0.5, 0.5], [0.5, 0.5], [1.0, 0.0]], n_joints=2)
+    with pytest.raises(ValueError, match="joints: shape"):
+        sk.validate_weights(j[:, :1], np.full((3, 2), 0.5))
+    with pytest.raises(ValueError, match="weights: non-finite"):
+        sk.lbs(np.zeros((3, 3)), j, [[0.5, 0.5], [np.nan, 0.5], [1.0, 0.0]],
+               np.tile(np.eye(4), (3, 1, 1)))
+    with pytest.raises(ValueError, match="vertices: expected shape"):
+        sk.lbs(np.zeros((3, 2)), j, np.full((3, 2), 0.5), np.tile(np.eye(4), (3, 1, 1)))
+    with pytest.raises(ValueError, match="palette: expected shape"):
+        sk.lbs(np.zeros((3, 3)), j, np.full((3, 2), 0.5), np.eye(4))
+    with pytest.raises(ValueError, match="weights: 3 rows but vertices has 2"):
+        sk.lbs(np.zeros((2, 3)), j, np.full((3, 2), 0.5), np.tile(np.eye(4), (3, 1, 1)))
+    # a zero-weight influence may carry any index (glTF pads with joint 0)
+    sk.validate_weights([[0, 7]], [[1.0, 0.0]], n_joints=2)
+
+
+def test_reflection_palette_is_rejected():
+    pal = np.tile(np.eye(4), (2, 1, 1))
+    pal[1, 0, 0] = -1.0
+    for method in ROTATION_METHODS:
+        with pytest.raises(ValueError, match="palette: matrix 1 has determinant"):
+            method(np.zeros((1, 3)), [[0, 1]], [[0.5, 0.5]], pal)
+
+
+def test_prune_and_dense_round_trip():
+    rng = np.random.default_rng(12)
+    dense = rng.random((30, 6)) * (rng.random((30, 6)) < 0.6)
+    dense[:, 0] += 0.01
+    dense /= dense.sum(axis=1, keepdims=True)
+    j, w = sk.from_dense(dense)
+    np.testing.assert_allclose(sk.to_dense(j, w, 6), dense, atol=1e-14)
+    j2, w2 = sk.prune_weights(j, w, 2)
+    assert j2.shape == (30, 2)
+    np.testing.assert_allclose(w2.sum(axis=1), 1.0)
+    assert np.all(w2[:, 0] >= w2[:, 1])
+    top = np.sort(dense, axis=1)[:, ::-1][:, :2]
+    np.testing.assert_allclose(w2, top / top.sum(axis=1, keepdims=True), atol=1e-14)
+    sk.validate_weights(j2, w2, 6)
+    with pytest.raises(ValueError, match="weights: vertex 0 has no positive weight"):
+        sk.normalize_weights([[0.0, 0.0]])
+    with pytest.raises(ValueError, match="k: must be a positive integer"):
+        sk.prune_weights(j, w, 0)
+
+
+def test_skin_dispatch():
+    from animlib import models_mesh as models
+
+    mesh = models.candy_cylinder()
+    pal = models.twist_palette(mesh, 1.0)
+    np.testing.assert_allclose(sk.skin(mesh, pal, "dqs"),
+                               sk.dqs(mesh.vertices, mesh.joints, mesh.weights, pal))
+    with pytest.raises(ValueError, match="method: unknown skinning method 'dq'"):
+        sk.skin(mesh, pal, "dq")

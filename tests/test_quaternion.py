@@ -1,0 +1,467 @@
+"""Tests for animlib.quaternion: algebra, rotations, conversions, interpolation, bad input.
+
+scipy.spatial.transform serves as the second implementation throughout.
+"""
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from scipy.spatial.transform import Rotation as SR
+from scipy.spatial.transform import Slerp
+
+from animlib import quaternion as quat
+from animlib import rotation as rot
+
+ORDERS = quat.EULER_ORDERS
+
+comp = st.floats(-1, 1, allow_nan=False)
+any_quat = arrays(np.float64, 4, elements=st.floats(-5, 5, allow_nan=False))
+nonzero_quat = any_quat.filter(lambda q: np.linalg.norm(q) > 1e-3)
+unit_quat = arrays(np.float64, 4, elements=comp).filter(
+    lambda q: np.linalg.norm(q) > 1e-2).map(lambda q: q / np.linalg.norm(q))
+vec3 = arrays(np.float64, 3, elements=st.floats(-10, 10, allow_nan=False))
+unit_t = st.floats(0, 1, allow_nan=False)
+
+
+def same_rotation(p, q, atol=1e-12):
+    """q and -q are the same rotation: compare up to sign."""
+    p, q = np.asarray(p), np.asarray(q)
+    d = np.sum(p * q, axis=-1, keepdims=True)
+    q = np.where(d < 0, -q, q)
+    np.testing.assert_allclose(p, q, atol=atol)
+
+
+def sp(q):
+    """scipy Rotation of (w, x, y, z) quaternions."""
+    return SR.from_quat(quat.to_xyzw(q))
+
+
+# --------------------------------------------------------------------------- algebra
+
+def test_identity_and_units_i_j_k():
+    assert quat.identity().shape == (4,)
+    assert quat.identity((2, 3)).shape == (2, 3, 4)
+    i, j, k = np.eye(4)[1], np.eye(4)[2], np.eye(4)[3]
+    minus_one = [-1.0, 0, 0, 0]
+    for u in (i, j, k):
+        np.testing.assert_array_equal(quat.mul(u, u), minus_one)
+    np.testing.assert_array_equal(quat.mul(quat.mul(i, j), k), minus_one)
+    np.testing.assert_array_equal(quat.mul(i, j), k)
+    np.testing.assert_array_equal(quat.mul(j, i), -k)
+    np.testing.assert_array_equal(quat.mul(j, k), i)
+    np.testing.assert_array_equal(quat.mul(k, i), j)
+
+
+@given(any_quat, any_quat)
+def test_mul_is_lecture_formula(p, q):
+    r1, v1, r2, v2 = p[0], p[1:], q[0], q[1:]
+    expect = np.concatenate([[r1 * r2 - v1 @ v2], r1 * v2 + r2 * v1 + np.cross(v1, v2)])
+    np.testing.assert_allclose(quat.mul(p, q), expect, atol=1e-12)
+
+
+@given(any_quat, any_quat, any_quat)
+def test_mul_associative(p, q, r):
+    np.testing.assert_allclose(quat.mul(quat.mul(p, q), r), quat.mul(p, quat.mul(q, r)),
+                               atol=1e-9 * (1 + np.abs(p).max() * np.abs(q).max()
+                                            * np.abs(r).max()))
+
+
+@given(nonzero_quat)
+def test_q_times_inverse_is_identity(q):
+    np.testing.assert_allclose(quat.mul(q, quat.inv(q)), quat.identity(), atol=1e-13)
+    np.testing.assert_allclose(quat.mul(quat.inv(q), q), quat.identity(), atol=1e-13)
+
+
+@given(any_quat, any_quat)
+def test_norm_multiplicative_and_conj(p, q):
+    np.testing.assert_allclose(quat.norm(quat.mul(p, q)), quat.norm(p) * quat.norm(q),
+                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(quat.conj(quat.mul(p, q)), quat.mul(quat.conj(q), quat.conj(p)),
+                               atol=1e-12)
+    np.testing.assert_allclose(quat.dot(p, q), p @ q)
+    np.testing.assert_allclose(quat.add(p, q), p + q)
+
+
+@given(unit_quat, unit_quat)
+def test_product_agrees_with_matrix_product(p, q):
+    np.testing.assert_allclose(quat.to_matrix(quat.mul(p, q)),
+                               quat.to_matrix(p) @ quat.to_matrix(q), atol=1e-13)
+
+
+def test_mul_broadcasts_and_matches_scipy():
+    rng = np.random.default_rng(0)
+    p, q = quat.random((5, 1), rng), quat.random((1, 7), rng)
+    r = quat.mul(p, q)
+    assert r.shape == (5, 7, 4)
+    same_rotation(r[2, 3], quat.from_xyzw((sp(p[2, 0]) * sp(q[0, 3])).as_quat()), atol=1e-14)
+    np.testing.assert_allclose(quat.normalize(3 * p), p, atol=1e-15)
+
+
+# --------------------------------------------------------------------------- rotating vectors
+
+@given(unit_quat, vec3)
+def test_rotate_keeps_length_and_equals_sandwich_and_matrix(q, v):
+    r = quat.rotate(q, v)
+    np.testing.assert_allclose(np.linalg.norm(r), np.linalg.norm(v), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(quat.rotate_sandwich(q, v), r, atol=1e-12)
+    np.testing.assert_allclose(quat.to_matrix(q) @ v, r, atol=1e-12)
+    np.testing.assert_allclose(quat.rotate(-q, v), r, atol=1e-12)
+
+
+def test_rotate_against_scipy_and_axis_angle():
+    rng = np.random.default_rng(1)
+    q = quat.random(500, rng)
+    v = rng.normal(size=(500, 3))
+    np.testing.assert_allclose(quat.rotate(q, v), sp(q).apply(v), atol=1e-13)
+    # a quarter turn about z sends x to y
+    qz = quat.from_axis_angle([0, 0, 1], np.pi / 2)
+    np.testing.assert_allclose(quat.rotate(qz, [1.0, 0, 0]), [0, 1.0, 0], atol=1e-15)
+    # one rotation, many vectors
+    assert quat.rotate(q[0], v).shape == (500, 3)
+
+
+@given(vec3.filter(lambda a: np.linalg.norm(a) > 1e-3), st.floats(-10, 10))
+def test_axis_angle_round_trip_and_rodrigues(axis, angle):
+    q = quat.from_axis_angle(axis, angle)
+    np.testing.assert_allclose(quat.norm(q), 1.0, atol=1e-15)
+    np.testing.assert_allclose(quat.to_matrix(q), rot.matrix_3d(axis, angle), atol=1e-13)
+    a2, ang2 = quat.to_axis_angle(q)
+    assert 0 <= ang2 <= np.pi
+    same_rotation(quat.from_axis_angle(a2, ang2), q, atol=1e-13)
+
+
+def test_axis_angle_lecture_form_and_identity():
+    q = quat.from_axis_angle([0, 2.0, 0], 1.0)
+    np.testing.assert_allclose(q, [np.cos(0.5), 0, np.sin(0.5), 0], atol=1e-16)
+    axis, angle = quat.to_axis_angle(quat.identity())
+    assert angle == 0 and np.array_equal(axis, [1.0, 0, 0])
+    assert quat.from_axis_angle(np.eye(3), [0.1, 0.2, 0.3]).shape == (3, 4)
+    assert quat.from_axis_angle([1.0, 0, 0], np.zeros((2, 5))).shape == (2, 5, 4)
+
+
+# --------------------------------------------------------------------------- matrices
+
+@given(unit_quat)
+def test_from_matrix_inverts_to_matrix(q):
+    same_rotation(quat.from_matrix(quat.to_matrix(q)), q, atol=1e-14)
+
+
+def test_to_matrix_is_lecture_matrix_and_scipy():
+    rng = np.random.default_rng(2)
+    q = quat.random(300, rng)
+    w, x, y, z = q.T
+    lecture = np.array([[1 - 2 * y**2 - 2 * z**2, 2 * x * y - 2 * w * z, 2 * x * z + 2 * w * y],
+                        [2 * x * y + 2 * w * z, 1 - 2 * x**2 - 2 * z**2, 2 * y * z - 2 * w * x],
+                        [2 * x * z - 2 * w * y, 2 * y * z + 2 * w * x, 1 - 2 * x**2 - 2 * y**2]])
+    np.testing.assert_allclose(quat.to_matrix(q), np.moveaxis(lecture, -1, 0), atol=1e-15)
+    np.testing.assert_allclose(quat.to_matrix(q), sp(q).as_matrix(), atol=1e-14)
+    assert rot.is_rotation(quat.to_matrix(q), tol=1e-13).all()
+
+
+def _near_pi_batch(rng, n_per_branch=25, gap=1e-9):
+    """Exact unit quaternions 'gap' short of 180 deg about each principal axis and random ones.
+
+    Built directly as (cos(phi/2), a sin(phi/2)) so the truth is known to the last bit.
+    Branches of Shepperd's method: w (small angles), x, y, z (near 180 deg about x/y/z).
+    """
+    qs = []
+    for k in range(3):                         # dominated by x, y, z
+        a = rng.normal(scale=0.05, size=(n_per_branch, 3))
+        a[:, k] = 1.0
+        qs.append(quat.from_axis_angle(a, np.pi - gap))
+        qs.append(quat.from_axis_angle(a, np.pi))            # exactly 180 deg
+    qs.append(quat.from_axis_angle(rng.normal(size=(n_per_branch, 3)),
+                                   rng.uniform(0, 1, n_per_branch)))
+    qs.append(quat.from_axis_angle(rng.normal(size=(n_per_branch, 3)), np.pi - gap))
+    q = np.concatenate(qs)
+    return q[rng.permutation(len(q))]          # mix the branches inside one batch
+
+
+def test_from_matrix_every_branch_near_180_in_mixed_batches():
+    rng = np.random.default_rng(3)
+    q = _near_pi_batch(rng)
+    m = quat.to_matrix(q)
+    # drive all four branches: which diagonal entry of Shepperd's matrix is largest
+    tr = np.trace(m, axis1=1, axis2=2)
+    diag = np.stack([tr, 2 * m[:, 0, 0] - tr, 2 * m[:, 1, 1] - tr, 2 * m[:, 2, 2] - tr], axis=1)
+    assert set(np.argmax(diag, axis=1)) == {0, 1, 2, 3}
+    got = quat.from_matrix(m)
+    assert np.all(got[:, 0] >= 0)
+    same_rotation(got, q, atol=1e-15)
+    # a stacked (2, N/2) batch gives the same answer element by element
+    np.testing.assert_array_equal(quat.from_matrix(m.reshape(2, -1, 3, 3)).reshape(-1, 4), got)
+    # and each branch alone matches the batch (no cross-talk between masks)
+    for i in range(0, len(m), 17):
+        np.testing.assert_array_equal(quat.from_matrix(m[i]), got[i])
+
+
+def test_from_matrix_against_scipy():
+    r = SR.random(1000, random_state=5)
+    same_rotation(quat.from_matrix(r.as_matrix()), quat.from_xyzw(r.as_quat()), atol=1e-14)
+
+
+# --------------------------------------------------------------------------- Euler angles
+
+@pytest.mark.parametrize("extrinsic", [False, True])
+@pytest.mark.parametrize("order", ORDERS)
+def test_euler_matches_scipy_and_round_trips(order, extrinsic):
+    rng = np.random.default_rng(6)
+    ang = rng.uniform(-np.pi, np.pi, size=(200, 3))
+    ang[:, 1] = rng.uniform(0, np.pi, 200) if order[0] == order[2] else rng.uniform(
+        -np.pi / 2, np.pi / 2, 200)
+    scipy_seq = order.lower() if extrinsic else order.upper()
+    q = quat.from_euler(ang, order, extrinsic=extrinsic)
+    np.testing.assert_allclose(quat.to_matrix(q), SR.from_euler(scipy_seq, ang).as_matrix(),
+                               atol=1e-14)
+    back = quat.to_euler(q, order, extrinsic=extrinsic)
+    np.testing.assert_allclose(back, ang, atol=1e-11)          # unique away from gimbal lock
+    np.testing.assert_allclose(quat.to_matrix(quat.from_euler(back, order, extrinsic)),
+                               quat.to_matrix(q), atol=1e-14)
+
+
+@pytest.mark.parametrize("extrinsic", [False, True])
+@pytest.mark.parametrize("order", ORDERS)
+def test_euler_near_gimbal_lock_reproduces_the_matrix(order, extrinsic):
+    rng = np.random.default_rng(7)
+    n = 60
+    ang = rng.uniform(-np.pi, np.pi, size=(n, 3))
+    if order[0] == order[2]:
+        lock = np.array([0.0, np.pi])
+    else:
+        lock = np.array([-np.pi / 2, np.pi / 2])
+    offs = np.array([0.0, 1e-12, -1e-12, 1e-9, -1e-9, 1e-7, -1e-7, 1e-5])
+    ang[:, 1] = lock[rng.integers(0, 2, n)] + offs[rng.integers(0, len(offs), n)]
+    q = quat.from_euler(ang, order, extrinsic)
+    back = quat.to_euler(q, order, extrinsic)
+    assert np.all(np.abs(back) <= np.pi + 1e-15)
+    np.testing.assert_allclose(quat.to_matrix(quat.from_euler(back, order, extrinsic)),
+                               quat.to_matrix(q), atol=1e-12)
+    # random rotations too (check the matrix, not the angles)
+    qr = quat.random(300, 8)
+    np.testing.assert_allclose(
+        quat.to_matrix(quat.from_euler(quat.to_euler(qr, order, extrinsic), order, extrinsic)),
+        quat.to_matrix(qr), atol=1e-13)
+
+
+def test_euler_exact_gimbal_lock_sets_third_angle_to_zero():
+    q = quat.from_euler([0.3, np.pi / 2, 0.2], "xyz")
+    e = quat.to_euler(q, "xyz")
+    assert e[2] == 0.0
+    np.testing.assert_allclose(e[:2], [0.5, np.pi / 2], atol=1e-7)
+
+
+def test_bvh_channel_order_is_intrinsic_product():
+    # BVH "Zrotation Xrotation Yrotation": M = Rz(a) Rx(b) Ry(c)
+    a, b, c = 0.4, -0.7, 1.9
+    m = (rot.matrix_3d([0, 0, 1], a) @ rot.matrix_3d([1, 0, 0], b) @ rot.matrix_3d([0, 1, 0], c))
+    np.testing.assert_allclose(quat.to_matrix(quat.from_euler([a, b, c], "ZXY")), m, atol=1e-15)
+    np.testing.assert_allclose(quat.to_matrix(quat.from_euler([c, b, a], "yxz", extrinsic=True)),
+                               m, atol=1e-15)
+
+
+# --------------------------------------------------------------------------- interpolation
+
+@given(unit_quat, unit_quat)
+def test_interpolation_ends_are_exact(p, q):
+    qq = -q if p @ q < 0 else q
+    for f in (quat.lerp, quat.nlerp, quat.slerp):
+        np.testing.assert_array_equal(f(p, q, 0.0), p) if f is not quat.nlerp else None
+        if f is not quat.nlerp:
+            np.testing.assert_array_equal(f(p, q, 1.0), qq)
+            np.testing.assert_array_equal(f(p, q, 1.0, shortest=False), q)
+    np.testing.assert_array_equal(quat.slerp(p, q, 0.0, shortest=False), p)
+
+
+@settings(max_examples=200)
+@given(unit_quat, unit_quat, unit_t, unit_t)
+def test_slerp_constant_angular_speed(p, q, t1, t2):
+    total = quat.angle_between(p, q)
+    r1, r2 = quat.slerp(p, q, t1), quat.slerp(p, q, t2)
+    np.testing.assert_allclose(quat.norm(r1), 1.0, atol=1e-14)
+    np.testing.assert_allclose(quat.angle_between(r1, r2), abs(t2 - t1) * total, atol=1e-9)
+
+
+def test_slerp_against_scipy_slerp():
+    rng = np.random.default_rng(9)
+    keys = quat.random(2, rng)
+    t = np.linspace(0, 1, 101)
+    ours = quat.slerp(keys[0], keys[1], t)
+    assert ours.shape == (101, 4)
+    ref = Slerp([0, 1], sp(keys))(t).as_quat()
+    same_rotation(ours, quat.from_xyzw(ref), atol=1e-14)
+
+
+def test_slerp_broadcasts_batches_of_pairs():
+    rng = np.random.default_rng(10)
+    p, q, t = quat.random(50, rng), quat.random(50, rng), rng.random(50)
+    batch = quat.slerp(p, q, t)
+    assert batch.shape == (50, 4)
+    for i in range(0, 50, 7):
+        np.testing.assert_allclose(batch[i], quat.slerp(p[i], q[i], t[i]), atol=1e-15)
+    assert quat.slerp(p, q, 0.5).shape == (50, 4)
+    assert quat.nlerp(p[0], q[0], t).shape == (50, 4)
+    assert quat.lerp(p, q, t).shape == (50, 4)
+
+
+def test_slerp_nearly_equal_and_equal_inputs():
+    p = quat.from_axis_angle([1.0, 2, 3], 0.7)
+    for gap in (0.0, 1e-300, 1e-15, 1e-9):
+        q = quat.mul(p, quat.from_axis_angle([0, 0, 1.0], gap))
+        t = np.linspace(0, 1, 11)
+        r = quat.slerp(p, q, t)
+        assert np.isfinite(r).all()
+        np.testing.assert_allclose(quat.norm(r), 1.0, atol=1e-15)
+        np.testing.assert_allclose(quat.angle_between(p, r), t * gap, atol=1e-15)
+
+
+def test_slerp_antipodal():
+    p = quat.from_axis_angle([1.0, 2, 3], 0.7)
+    t = np.linspace(0, 1, 11)
+    # shortest: -p is the same rotation, the path stays put
+    np.testing.assert_allclose(quat.slerp(p, -p, t), np.broadcast_to(p, (11, 4)), atol=1e-15)
+    # the long way: a full turn; still unit, finite, constant speed, exact ends
+    r = quat.slerp(p, -p, t, shortest=False)
+    assert np.isfinite(r).all()
+    np.testing.assert_allclose(quat.norm(r), 1.0, atol=1e-15)
+    np.testing.assert_allclose(np.arccos(np.clip(r @ p, -1, 1)), t * np.pi, atol=1e-7)
+    np.testing.assert_array_equal(r[0], p)
+    np.testing.assert_array_equal(r[-1], -p)
+    # nearly antipodal, the long way: follows the true arc
+    q = -quat.mul(p, quat.from_axis_angle([0, 1.0, 0], 1e-8))
+    r = quat.slerp(p, q, t, shortest=False)
+    np.testing.assert_allclose(quat.norm(r), 1.0, atol=1e-15)
+    np.testing.assert_allclose(r[-1], q)
+    nl = quat.nlerp(p, -p, t)
+    np.testing.assert_allclose(nl, np.broadcast_to(p, (11, 4)), atol=1e-15)
+
+
+def test_shortest_path_flag():
+    p = quat.identity()
+    q = -quat.from_axis_angle([0, 0, 1.0], 0.5)          # same as +0.5 rad, far side in 4D
+    mid = quat.slerp(p, q, 0.5)
+    np.testing.assert_allclose(quat.angle_between(p, mid), 0.25, atol=1e-15)
+    mid_long = quat.slerp(p, q, 0.5, shortest=False)
+    np.testing.assert_allclose(quat.angle_between(p, mid_long), np.pi - 0.25, atol=1e-12)
+    same_rotation(quat.nlerp(p, q, 0.5), mid, atol=1e-15)
+
+
+# --------------------------------------------------------------------------- exp, log, angles
+
+@given(nonzero_quat)
+def test_exp_log_inverse(q):
+    np.testing.assert_allclose(quat.exp(quat.log(q)), q, atol=1e-12 * (1 + np.abs(q).max()))
+
+
+@given(vec3)
+def test_rotation_vector_round_trip_matches_scipy(r):
+    q = quat.from_rotation_vector(r)
+    np.testing.assert_allclose(quat.to_matrix(q), SR.from_rotvec(r).as_matrix(), atol=1e-12)
+    back = quat.to_rotation_vector(q)
+    assert np.linalg.norm(back) <= np.pi + 1e-12
+    np.testing.assert_allclose(quat.to_matrix(quat.from_rotation_vector(back)), quat.to_matrix(q),
+                               atol=1e-12)
+
+
+def test_log_special_values():
+    np.testing.assert_array_equal(quat.log(quat.identity()), [0, 0, 0, 0])
+    np.testing.assert_allclose(quat.log([-1.0, 0, 0, 0]), [0, np.pi, 0, 0])
+    np.testing.assert_allclose(quat.log([2.0, 0, 0, 0]), [np.log(2), 0, 0, 0])
+    np.testing.assert_allclose(quat.exp([0, np.pi / 2, 0, 0]), [0, 1.0, 0, 0], atol=1e-16)
+
+
+@given(unit_quat, unit_quat)
+def test_angle_between_double_cover_and_scipy(p, q):
+    a = quat.angle_between(p, q)
+    assert 0 <= a <= np.pi
+    np.testing.assert_allclose(quat.angle_between(p, -q), a)
+    np.testing.assert_allclose(quat.angle_between(3 * p, q), a, atol=1e-15)
+    np.testing.assert_allclose(a, (sp(p).inv() * sp(q)).magnitude(), atol=1e-7)
+
+
+def test_angle_between_tiny_angles():
+    p = quat.from_axis_angle([1.0, 1, 0], 0.3)
+    q = quat.mul(p, quat.from_axis_angle([0, 0, 1.0], 1e-10))
+    np.testing.assert_allclose(quat.angle_between(p, q), 1e-10, rtol=1e-6)
+
+
+def test_xyzw_round_trip():
+    q = np.array([1.0, 2.0, 3.0, 4.0])
+    np.testing.assert_array_equal(quat.to_xyzw(q), [2.0, 3.0, 4.0, 1.0])
+    np.testing.assert_array_equal(quat.from_xyzw(quat.to_xyzw(q)), q)
+
+
+def test_random_is_unit_and_uniform():
+    q = quat.random(200_000, rng=11)
+    np.testing.assert_allclose(quat.norm(q), 1.0, atol=1e-15)
+    # Haar measure: the rotation angle phi has density (1 - cos phi) / pi on [0, pi]
+    phi = quat.to_axis_angle(q)[1]
+    hist, edges = np.histogram(phi, bins=10, range=(0, np.pi))
+    expect = (edges[1:] - np.sin(edges[1:]) - edges[:-1] + np.sin(edges[:-1])) / np.pi
+    np.testing.assert_allclose(hist / len(q), expect, atol=4e-3)
+    # rotated axes are uniform on the sphere: mean ~ 0
+    np.testing.assert_allclose(quat.rotate(q, [0, 0, 1.0]).mean(axis=0), 0, atol=1e-2)
+    assert quat.random(None, 0).shape == (4,)
+    assert quat.random((2, 3), np.random.default_rng(0)).shape == (2, 3, 4)
+    np.testing.assert_array_equal(quat.random(5, 1), quat.random(5, 1))
+
+
+# --------------------------------------------------------------------------- bad input
+
+def test_bad_input_messages():
+    nonunit = [1.0, 1.0, 0.0, 0.0]
+    with pytest.raises(ValueError, match=r"q: expected shape \(\.\.\., 4\)"):
+        quat.mul([1.0, 0, 0, 0], [1.0, 0, 0])
+    with pytest.raises(ValueError, match=r"p: non-finite value .*nan.* at index \[1, 2\]"):
+        quat.mul([[1.0, 0, 0, 0], [1.0, 0, np.nan, 0]], [1.0, 0, 0, 0])
+    with pytest.raises(ValueError, match="q: non-finite"):
+        quat.conj([np.inf, 0, 0, 0])
+    with pytest.raises(ValueError, match="axis: zero-length axis"):
+        quat.from_axis_angle([0.0, 0, 0], 1.0)
+    with pytest.raises(ValueError, match="angle: non-finite"):
+        quat.from_axis_angle([1.0, 0, 0], np.nan)
+    for f in (quat.rotate, quat.rotate_sandwich):
+        with pytest.raises(ValueError, match=r"q: quaternion at index \(scalar\) is not unit"):
+            f(nonunit, [1.0, 0, 0])
+    with pytest.raises(ValueError,
+                       match=r"q: quaternion at index \[1\] is not unit .*tolerance 1e-06"):
+        quat.to_matrix([[1.0, 0, 0, 0], nonunit])
+    for f in (quat.to_axis_angle, quat.to_rotation_vector, lambda q: quat.to_euler(q, "zyx")):
+        with pytest.raises(ValueError, match="q: .* not unit"):
+            f(nonunit)
+    for f in (quat.slerp, quat.nlerp):
+        with pytest.raises(ValueError, match="p: .* not unit"):
+            f(nonunit, [1.0, 0, 0, 0], 0.5)
+        with pytest.raises(ValueError, match="q: .* not unit"):
+            f([1.0, 0, 0, 0], nonunit, 0.5)
+        with pytest.raises(ValueError, match="t: non-finite"):
+            f([1.0, 0, 0, 0], [1.0, 0, 0, 0], np.nan)
+    for f in (quat.inv, quat.normalize, quat.log):
+        with pytest.raises(ValueError, match=r"q: zero quaternion at index \[1\]"):
+            f([[1.0, 0, 0, 0], [0.0, 0, 0, 0]])
+    with pytest.raises(ValueError, match="q: zero quaternion"):
+        quat.angle_between([1.0, 0, 0, 0], [0.0, 0, 0, 0])
+    with pytest.raises(ValueError, match=r"m: expected shape \(\.\.\., 3, 3\)"):
+        quat.from_matrix(np.eye(4))
+    with pytest.raises(ValueError, match="m: non-finite"):
+        quat.from_matrix(np.full((3, 3), np.nan))
+    with pytest.raises(ValueError, match="order: expected one of"):
+        quat.from_euler([0.0, 0, 0], "xxy")
+    with pytest.raises(ValueError, match="order"):
+        quat.to_euler([1.0, 0, 0, 0], "abc")
+    with pytest.raises(ValueError, match=r"angles: expected shape \(\.\.\., 3\)"):
+        quat.from_euler([0.0, 0], "xyz")
+    with pytest.raises(ValueError, match="antipodal"):
+        quat.nlerp([1.0, 0, 0, 0], [-1.0, 0, 0, 0], 0.5, shortest=False)
+    with pytest.raises(ValueError, match="cannot convert"):
+        quat.norm("abcd")
+
+
+def test_unit_tolerance_is_the_documented_one():
+    from animlib._validate import UNIT_TOLERANCE
+    ok = np.array([1.0 + 0.5 * UNIT_TOLERANCE, 0, 0, 0])
+    bad = np.array([1.0 + 3 * UNIT_TOLERANCE, 0, 0, 0])
+    quat.to_matrix(ok)
+    with pytest.raises(ValueError, match="not unit"):
+        quat.to_matrix(bad)
+    assert "UNIT_TOLERANCE" in quat.to_matrix.__doc__

@@ -1,0 +1,135 @@
+"""Tests for animlib.rotation: 2D/3D matrices, Rodrigues both ways, is_rotation, orthonormalize."""
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from scipy.spatial.transform import Rotation as SR
+
+from animlib import rotation as rot
+
+finite = st.floats(-10, 10, allow_nan=False)
+angles = st.floats(-2 * np.pi, 2 * np.pi, allow_nan=False)
+axes = arrays(np.float64, 3, elements=st.floats(-1, 1)).filter(lambda a: np.linalg.norm(a) > 1e-3)
+
+
+def test_matrix_2d_rotates_counter_clockwise_and_broadcasts():
+    m = rot.matrix_2d(np.pi / 2)
+    np.testing.assert_allclose(m @ [1.0, 0.0], [0.0, 1.0], atol=1e-15)
+    a = np.linspace(-3, 3, 14).reshape(7, 2)
+    ms = rot.matrix_2d(a)
+    assert ms.shape == (7, 2, 2, 2)
+    assert rot.is_rotation(ms).all()
+    # composition adds angles
+    np.testing.assert_allclose(rot.matrix_2d(0.3) @ rot.matrix_2d(0.4), rot.matrix_2d(0.7),
+                               atol=1e-15)
+
+
+@given(axes, angles)
+def test_rodrigues_matches_scipy(axis, angle):
+    m = rot.matrix_3d(axis, angle)
+    ref = SR.from_rotvec(axis / np.linalg.norm(axis) * angle).as_matrix()
+    np.testing.assert_allclose(m, ref, atol=1e-13)
+    assert rot.is_rotation(m)
+
+
+@given(axes, st.floats(0, np.pi, allow_nan=False))
+def test_axis_angle_round_trip(axis, angle):
+    a = axis / np.linalg.norm(axis)
+    ax2, an2 = rot.matrix_to_axis_angle(rot.axis_angle_to_matrix(a, angle))
+    np.testing.assert_allclose(rot.axis_angle_to_matrix(ax2, an2),
+                               rot.axis_angle_to_matrix(a, angle), atol=1e-13)
+    assert abs(an2 - angle) < 1e-7
+    if 1e-6 < angle < np.pi - 1e-6:
+        np.testing.assert_allclose(ax2, a, atol=1e-7)
+
+
+def test_matrix_to_axis_angle_near_and_at_pi_in_a_batch():
+    rng = np.random.default_rng(1)
+    a = rng.normal(size=(200, 3))
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    ang = np.concatenate([np.full(50, np.pi), np.full(50, np.pi - 1e-9),
+                          np.full(50, 1e-9), rng.uniform(0, np.pi, 50)])
+    m = rot.axis_angle_to_matrix(a, ang)
+    ax2, an2 = rot.matrix_to_axis_angle(m)
+    np.testing.assert_allclose(rot.axis_angle_to_matrix(ax2, an2), m, atol=1e-14)
+    np.testing.assert_allclose(an2, ang, atol=1e-12)
+    # away from exactly pi the axis sign is determined
+    np.testing.assert_allclose(ax2[50:100], a[50:100], atol=1e-6)
+    assert np.allclose(np.abs(np.sum(ax2[:50] * a[:50], axis=1)), 1.0, atol=1e-12)
+
+
+def test_identity_axis_convention():
+    axis, angle = rot.matrix_to_axis_angle(np.eye(3))
+    assert angle == 0.0
+    np.testing.assert_array_equal(axis, [1.0, 0.0, 0.0])
+
+
+def test_broadcast_axis_against_angles():
+    m = rot.matrix_3d([0.0, 0.0, 2.0], np.linspace(0, np.pi, 5))
+    assert m.shape == (5, 3, 3)
+    np.testing.assert_allclose(m[-1] @ [1.0, 0, 0], [-1.0, 0, 0], atol=1e-15)
+
+
+def test_is_rotation():
+    assert rot.is_rotation(np.eye(3))
+    assert not rot.is_rotation(np.diag([1.0, 1.0, -1.0]))   # reflection: det -1
+    assert not rot.is_rotation(2 * np.eye(3))
+    assert not rot.is_rotation(np.eye(3) + 1e-3)
+    assert rot.is_rotation(np.eye(3) + 1e-8, tol=1e-6)
+    m = np.stack([np.eye(3), np.full((3, 3), np.nan), np.diag([-1.0, -1.0, 1.0])])
+    np.testing.assert_array_equal(rot.is_rotation(m), [True, False, True])
+    assert rot.is_rotation(rot.matrix_2d(1.0))
+
+
+def _drifted(n_products=2000, seed=0):
+    rng = np.random.default_rng(seed)
+    m = np.eye(3)
+    small = rot.matrix_3d(rng.normal(size=3), 0.01).astype(np.float32)
+    for _ in range(n_products):
+        m = (m.astype(np.float32) @ small).astype(np.float64)
+    return m
+
+
+@pytest.mark.parametrize("method", ["svd", "gram-schmidt"])
+def test_orthonormalize_repairs_drift(method):
+    m = _drifted()
+    assert not rot.is_rotation(m, tol=1e-6)
+    r = rot.orthonormalize(m, method=method)
+    assert rot.is_rotation(r, tol=1e-12)
+    assert np.abs(r - m).max() < 1e-3
+
+
+def test_orthonormalize_svd_is_nearest_and_fixes_reflection():
+    rng = np.random.default_rng(3)
+    r = SR.random(20, random_state=4).as_matrix()
+    noisy = r + 1e-4 * rng.normal(size=r.shape)
+    out = rot.orthonormalize(noisy)
+    assert rot.is_rotation(out, tol=1e-12).all()
+    # nearer (Frobenius) than the truth it came from
+    d_out = np.linalg.norm(out - noisy, axis=(1, 2))
+    assert np.all(d_out <= np.linalg.norm(r - noisy, axis=(1, 2)))
+    refl = np.diag([1.0, 1.0, -1.0])
+    assert rot.is_rotation(rot.orthonormalize(refl))
+    assert rot.is_rotation(rot.orthonormalize(refl, method="gram-schmidt"))
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="axis: zero-length axis at index"):
+        rot.matrix_3d([0.0, 0.0, 0.0], 1.0)
+    with pytest.raises(ValueError, match=r"axis: zero-length axis at index \[1\]"):
+        rot.matrix_3d([[1.0, 0, 0], [0, 0, 0]], 1.0)
+    with pytest.raises(ValueError, match=r"axis: expected shape \(\.\.\., 3\)"):
+        rot.matrix_3d([1.0, 0.0], 1.0)
+    with pytest.raises(ValueError, match="angle: non-finite"):
+        rot.matrix_2d([0.0, np.nan])
+    with pytest.raises(ValueError, match=r"m: expected shape \(\.\.\., 3, 3\)"):
+        rot.matrix_to_axis_angle(np.eye(4))
+    with pytest.raises(ValueError, match=r"m: expected shape \(\.\.\., n, n\)"):
+        rot.is_rotation(np.ones((3, 2)))
+    with pytest.raises(ValueError, match="method"):
+        rot.orthonormalize(np.eye(3), method="qr")
+    with pytest.raises(ValueError, match="linearly dependent"):
+        rot.orthonormalize(np.ones((3, 3)), method="gram-schmidt")
+    with pytest.raises(ValueError, match="m: non-finite"):
+        rot.orthonormalize(np.full((3, 3), np.inf))

@@ -1,0 +1,587 @@
+"""Biovision Hierarchy (BVH) motion-capture files: :func:`load` and :func:`save`.
+
+A BVH file has a ``HIERARCHY`` part — nested ``ROOT`` / ``JOINT`` blocks, each
+with an ``OFFSET`` from its parent and a ``CHANNELS`` list, and ``End Site``
+leaves — followed by a ``MOTION`` part: ``Frames: N``, ``Frame Time: dt`` and
+``N`` lines of channel values (positions in the file's length unit, rotations
+in degrees).
+
+Conventions used here
+---------------------
+- A joint's local transform is ``T(offset + position) · R`` where ``position``
+  collects its ``Xposition/Yposition/Zposition`` channels (zero when absent).
+- Rotation channels compose **in the order they are listed**, as intrinsic
+  rotations: ``CHANNELS 3 Zrotation Xrotation Yrotation`` is
+  ``R = Rz · Rx · Ry`` (acting on column vectors). Any order and any subset of
+  the three axes is accepted, as is a joint with no channels.
+- End sites are not joints of the returned skeleton; their offsets are kept in
+  :attr:`Motion.end_sites` (written back by :func:`save`, and shown by
+  ``world_positions(end_sites=True)``).
+- Memory is bounded by the file's real size: the declared frame count is checked
+  against the data, never used to allocate.
+
+Errors in the file raise :class:`ValueError` with the file name and the line
+number: a truncated hierarchy, an unknown keyword or channel, a non-number, a
+data line with the wrong channel count, a frame count that disagrees with the
+data.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from animlib import quaternion as quat
+from animlib._validate import as_float_array
+from animlib.clip import Clip, align_signs
+from animlib.skeleton import Pose, Skeleton, forward_kinematics
+
+__all__ = ["Motion", "load", "loads", "save", "dumps", "BVHError"]
+
+_POS = {"Xposition": 0, "Yposition": 1, "Zposition": 2}
+_ROT = {"Xrotation": 0, "Yrotation": 1, "Zrotation": 2}
+
+
+class BVHError(ValueError):
+    """A malformed BVH file (a :class:`ValueError` carrying the line number)."""
+
+    def __init__(self, source: str, line: int | None, message: str):
+        where = f"{source}, line {line}" if line is not None else source
+        super().__init__(f"{where}: {message}")
+        self.line = line
+
+
+@dataclass
+class Motion:
+    """A motion-capture take: a skeleton, per-frame channel values and a frame time.
+
+    Attributes
+    ----------
+    skeleton : Skeleton
+        Joints named as in the file; bind pose = offsets, identity rotations.
+    channels : tuple of tuple of str
+        The file's channel names per joint, in order.
+    data : ndarray, shape (F, C)
+        Channel values per frame as in the file (length unit, degrees).
+    frame_time : float
+        Seconds per frame.
+    end_sites : dict of int to ndarray (3,)
+        Offsets of the end sites, keyed by their parent joint.
+    """
+
+    skeleton: Skeleton
+    channels: tuple
+    data: np.ndarray
+    frame_time: float
+    end_sites: dict = field(default_factory=dict)
+    name: str = ""
+
+    def __post_init__(self):
+        self.data = as_float_array(self.data, "data")
+        n = sum(len(c) for c in self.channels)
+        if self.data.ndim != 2 or self.data.shape[1] != n:
+            raise ValueError(f"data: expected shape (F, {n}) for the channels, "
+                             f"got {self.data.shape}")
+        if len(self.channels) != self.skeleton.n_joints:
+            raise ValueError(f"channels: expected {self.skeleton.n_joints} joint entries, "
+                             f"got {len(self.channels)}")
+        if not (np.isfinite(self.frame_time) and self.frame_time > 0):
+            raise ValueError(f"frame_time: expected a positive number, got {self.frame_time!r}")
+        self._pose = None
+
+    # -- shape ---------------------------------------------------------------------
+    @property
+    def n_frames(self) -> int:
+        return self.data.shape[0]
+
+    @property
+    def fps(self) -> float:
+        return 1.0 / self.frame_time
+
+    @property
+    def duration(self) -> float:
+        """Time of the last frame, ``(F - 1) · frame_time``."""
+        return max(self.n_frames - 1, 0) * self.frame_time
+
+    @property
+    def times(self) -> np.ndarray:
+        return np.arange(self.n_frames) * self.frame_time
+
+    def __repr__(self) -> str:
+        return (f"Motion({self.name!r}, {self.skeleton.n_joints} joints, {self.n_frames} frames "
+                f"at {self.fps:g} fps)")
+
+    # -- poses -------------------------------------------------------------------------
+    @property
+    def pose(self) -> Pose:
+        """Local poses of every frame, frame shape ``(F,)`` (computed once)."""
+        if self._pose is None:
+            self._pose = _channels_to_pose(self.skeleton, self.channels, self.data)
+        return self._pose
+
+    @property
+    def clip(self) -> Clip:
+        """The take as a :class:`~animlib.clip.Clip`: one key per frame (slerp / linear)."""
+        return Clip.from_dense(self.skeleton.names, self.times, self.pose,
+                               targets=("rotation", "translation"), name=self.name)
+
+    def model_matrices(self) -> np.ndarray:
+        """Forward kinematics of every frame, shape ``(F, J, 4, 4)``."""
+        return forward_kinematics(self.skeleton, self.pose)
+
+    def world_positions(self, end_sites: bool = False) -> np.ndarray:
+        """Joint positions of every frame, shape ``(F, J, 3)`` (file units).
+
+        With ``end_sites`` the end-site positions follow, in the order of
+        ``sorted(self.end_sites)`` (shape ``(F, J + E, 3)``).
+        """
+        m = self.model_matrices()
+        p = m[..., :3, 3]
+        if not end_sites or not self.end_sites:
+            return p
+        keys = sorted(self.end_sites)
+        off = np.stack([self.end_sites[k] for k in keys])
+        mk = m[:, keys]
+        e = np.einsum("fjab,jb->fja", mk[..., :3, :3], off) + mk[..., :3, 3]
+        return np.concatenate([p, e], axis=1)
+
+    def skeleton_with_end_sites(self) -> Skeleton:
+        """The skeleton with each end site added as a leaf joint named ``<parent>_end``."""
+        sk = self.skeleton
+        keys = sorted(self.end_sites)
+        names = list(sk.names) + [f"{sk.names[k]}_end" for k in keys]
+        parents = list(sk.parents) + keys
+        b = sk.bind
+        E = len(keys)
+        t = np.concatenate([b.translation, np.stack([self.end_sites[k] for k in keys])]) \
+            if E else b.translation
+        bind = Pose(np.concatenate([b.scale, np.ones((E, 3))]),
+                    np.concatenate([b.rotation, quat.identity((E,))]), t)
+        return Skeleton(names, parents, bind)
+
+    def select_frames(self, index) -> "Motion":
+        """A new motion with the frames ``data[index]`` (a slice or index array)."""
+        data = self.data[index]
+        if data.ndim == 1:
+            data = data[None]
+        return Motion(self.skeleton, self.channels, data, self.frame_time,
+                      dict(self.end_sites), self.name)
+
+    @classmethod
+    def from_pose(cls, skeleton: Skeleton, pose: Pose, frame_time: float, *, channels=None,
+                  end_sites=None, name: str = "") -> "Motion":
+        """Build a motion (e.g. to :func:`save`) from local poses of shape ``(F, J)``.
+
+        Parameters
+        ----------
+        channels : sequence of tuple of str, optional
+            Per joint; default ``Xposition Yposition Zposition Zrotation Xrotation
+            Yrotation`` for the root and ``Zrotation Xrotation Yrotation`` for the
+            others. Joint translations not covered by position channels must equal
+            the skeleton's bind offsets; scale must be one.
+        """
+        if not isinstance(pose, Pose) or len(pose.shape) != 1:
+            raise ValueError("pose: expected a Pose with one frame axis (F, J)")
+        J = skeleton.n_joints
+        if channels is None:
+            rot = ("Zrotation", "Xrotation", "Yrotation")
+            channels = [tuple(_POS) + rot] + [rot] * (J - 1)
+        channels = tuple(tuple(c) for c in channels)
+        if len(channels) != J:
+            raise ValueError(f"channels: expected {J} joint entries, got {len(channels)}")
+        if not np.allclose(pose.scale, 1.0, atol=1e-9):
+            raise ValueError("pose: BVH cannot store scale; every scale must be 1")
+        offset = skeleton.bind.translation
+        cols = []
+        q = align_signs(pose.rotation, axis=0)
+        for j, chans in enumerate(channels):
+            rot_axes = "".join("xyz"[_ROT[c]] for c in chans if c in _ROT)
+            pos = pose.translation[:, j] - offset[j]
+            has_pos = [c for c in chans if c in _POS]
+            missing = [a for a in range(3) if "XYZ"[a] + "position" not in has_pos]
+            if missing and not np.allclose(pos[:, missing], 0.0, atol=1e-9):
+                raise ValueError(f"pose: joint {skeleton.names[j]!r} is translated away from its "
+                                 "offset but has no position channel for it")
+            eul = np.zeros((pose.shape[0], 3))
+            if len(rot_axes) == 3:
+                eul = quat.to_euler(q[:, j], order=rot_axes)
+                eul = _unwrap_degrees(np.degrees(eul))
+            elif rot_axes:
+                raise ValueError(f"channels: joint {skeleton.names[j]!r} needs three rotation "
+                                 "channels to store an arbitrary rotation")
+            elif not np.allclose(np.abs(q[:, j, 0]), 1.0, atol=1e-9):
+                raise ValueError(f"pose: joint {skeleton.names[j]!r} rotates but has no "
+                                 "rotation channels")
+            r = 0
+            for c in chans:
+                if c in _POS:
+                    cols.append(pos[:, _POS[c]])
+                elif c in _ROT:
+                    cols.append(eul[:, r])
+                    r += 1
+                else:
+                    raise ValueError(f"channels: unknown channel {c!r} for joint "
+                                     f"{skeleton.names[j]!r}")
+        data = np.stack(cols, axis=1) if cols else np.zeros((pose.shape[0], 0))
+        return cls(skeleton, channels, data, float(frame_time), dict(end_sites or {}), name)
+
+
+def _unwrap_degrees(a: np.ndarray) -> np.ndarray:
+    """Remove 360° jumps along the time axis (keeps curves continuous)."""
+    return np.degrees(np.unwrap(np.radians(a), axis=0))
+
+
+# --------------------------------------------------------------------------- channels → pose
+
+def _channels_to_pose(skeleton: Skeleton, channels, data: np.ndarray) -> Pose:
+    """Vectorised over frames and joints: gather the channel columns into SQT."""
+    F = data.shape[0]
+    J = skeleton.n_joints
+    # position columns (F, J, 3) and up to three rotation slots per joint
+    pos_col = -np.ones((J, 3), dtype=np.int64)
+    rot_col = -np.ones((J, 3), dtype=np.int64)
+    rot_axis = np.zeros((J, 3), dtype=np.int64)
+    c = 0
+    for j, chans in enumerate(channels):  # over joints of the header, not frames
+        r = 0
+        for name in chans:
+            if name in _POS:
+                pos_col[j, _POS[name]] = c
+            else:
+                if r >= 3:
+                    raise ValueError(f"channels: joint {skeleton.names[j]!r} has more than "
+                                     "three rotation channels")
+                rot_col[j, r] = c
+                rot_axis[j, r] = _ROT[name]
+                r += 1
+            c += 1
+    padded = np.concatenate([data, np.zeros((F, 1))], axis=1)  # column -1 reads 0
+    pos = padded[:, pos_col]                                     # (F, J, 3)
+    ang = np.radians(padded[:, rot_col])                         # (F, J, 3); missing -> 0
+    half = 0.5 * ang
+    q = np.zeros((F, J, 3, 4))
+    q[..., 0] = np.cos(half)
+    # put sin(half) at component 1 + axis of each slot
+    onehot = np.eye(3)[rot_axis]                                 # (J, 3, 3)
+    q[..., 1:] = np.sin(half)[..., None] * onehot
+    rot = quat.mul(quat.mul(q[..., 0, :], q[..., 1, :]), q[..., 2, :])
+    trans = skeleton.bind.translation + pos
+    return Pose(np.ones((F, J, 3)), rot, trans)
+
+
+# --------------------------------------------------------------------------- parser
+
+def _tokens(lines, first_line: int):
+    """(token, line number) pairs of the header lines."""
+    out = []
+    for k, line in enumerate(lines):
+        for tok in line.replace("{", " { ").replace("}", " } ").split():
+            out.append((tok, first_line + k))
+    return out
+
+
+def _parse_float(tok, line, source, what):
+    try:
+        v = float(tok)
+    except ValueError:
+        raise BVHError(source, line, f"{what}: {tok!r} is not a number") from None
+    if not np.isfinite(v):
+        raise BVHError(source, line, f"{what}: non-finite value {tok!r}")
+    return v
+
+
+def _parse_hierarchy(toks, source):
+    names, parents, offsets, channels, end_sites = [], [], [], [], {}
+    pos = 0
+    n = len(toks)
+
+    def take(expect=None):
+        nonlocal pos
+        if pos >= n:
+            last = toks[-1][1] if toks else 1
+            want = f" (expected {expect!r})" if expect else ""
+            raise BVHError(source, last, f"file ends inside the HIERARCHY{want}")
+        tok, line = toks[pos]
+        pos += 1
+        if expect is not None and tok != expect:
+            raise BVHError(source, line, f"expected {expect!r}, found {tok!r}")
+        return tok, line
+
+    def offset():
+        _, line = take("OFFSET")
+        return [_parse_float(take()[0], line, source, "OFFSET") for _ in range(3)]
+
+    stack = []  # parent indices of open blocks (-2 marks an End Site)
+    tok, line = take()
+    if tok != "HIERARCHY":
+        raise BVHError(source, line, f"expected 'HIERARCHY' at the start, found {tok!r}")
+    tok, line = take()
+    if tok != "ROOT":
+        raise BVHError(source, line, f"expected 'ROOT', found {tok!r}")
+    while True:
+        # here tok is ROOT / JOINT / End, at `line`
+        if tok in ("ROOT", "JOINT"):
+            name, nline = take()
+            if name in ("{", "}"):
+                raise BVHError(source, nline, f"{tok} without a name")
+            if name in names:
+                raise BVHError(source, nline, f"duplicate joint name {name!r}")
+            take("{")
+            parent = stack[-1] if stack else -1
+            j = len(names)
+            names.append(name)
+            parents.append(parent)
+            offsets.append(offset())
+            chans = ()
+            if pos < n and toks[pos][0] == "CHANNELS":
+                _, cline = take()
+                cnt_tok, _ = take()
+                try:
+                    cnt = int(cnt_tok)
+                except ValueError:
+                    raise BVHError(source, cline, f"CHANNELS: {cnt_tok!r} is not a count") from None
+                if not 0 <= cnt <= 6:
+                    raise BVHError(source, cline, f"CHANNELS: count {cnt} is not in 0..6")
+                lst = []
+                for _ in range(cnt):
+                    c, l2 = take()
+                    if c not in _POS and c not in _ROT:
+                        raise BVHError(source, l2, f"CHANNELS: unknown channel {c!r} "
+                                       f"(joint {name!r} declares {cnt} channels)")
+                    if c in lst:
+                        raise BVHError(source, l2, f"CHANNELS: channel {c!r} repeated")
+                    lst.append(c)
+                chans = tuple(lst)
+            channels.append(chans)
+            stack.append(j)
+        elif tok == "End":
+            _, l2 = take("Site")
+            take("{")
+            if not stack:
+                raise BVHError(source, l2, "End Site outside a joint")
+            end_sites[stack[-1]] = np.array(offset())
+            take("}")
+        elif tok == "}":
+            if not stack:
+                raise BVHError(source, line, "unbalanced '}'")
+            stack.pop()
+            if not stack:
+                break
+        else:
+            raise BVHError(source, line, f"unexpected {tok!r} in the HIERARCHY")
+        tok, line = take()
+        if tok == "ROOT":
+            raise BVHError(source, line, "a second ROOT is not supported")
+    if pos != n:
+        tok, line = toks[pos]
+        raise BVHError(source, line, f"unexpected {tok!r} after the root's closing brace")
+    return names, parents, np.array(offsets, dtype=float).reshape(-1, 3), channels, end_sites
+
+
+def _token_counts(buf: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """Number of whitespace-separated tokens on each line of ``buf`` (vectorised)."""
+    b = np.frombuffer(buf, dtype=np.uint8)
+    nl = b == 10
+    ws = nl | (b == 32) | (b == 9) | (b == 13)
+    start = ~ws & np.concatenate([[True], ws[:-1]]) if len(b) else np.zeros(0, bool)
+    line_of = np.concatenate([[0], np.cumsum(nl)[:-1]]) if len(b) else np.zeros(0, np.int64)
+    n_lines = int(nl.sum()) + (0 if len(b) == 0 or b[-1] == 10 else 1)
+    counts = np.bincount(line_of[start], minlength=n_lines)
+    return counts, n_lines
+
+
+def loads(text: str | bytes, source: str = "<string>", *, length_scale: float = 1.0) -> Motion:
+    """Parse BVH text (see :func:`load`)."""
+    raw = text.encode() if isinstance(text, str) else bytes(text)
+    lines_end = raw.find(b"MOTION")
+    # find the MOTION keyword on its own line
+    header_text = None
+    while lines_end >= 0:
+        before = raw[:lines_end]
+        line_start = before.rfind(b"\n") + 1
+        if raw[line_start:lines_end].strip() == b"":
+            header_text = before
+            break
+        lines_end = raw.find(b"MOTION", lines_end + 6)
+    if header_text is None:
+        # report a broken hierarchy first, then the missing MOTION section
+        text_all = raw.decode("utf-8", "replace")
+        _parse_hierarchy(_tokens(text_all.split("\n"), 1), source)
+        n = raw.count(b"\n") + 1
+        raise BVHError(source, n, "no MOTION section (file truncated?)")
+    try:
+        header = header_text.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise BVHError(source, None, f"not a text file ({exc})") from None
+    hlines = header.split("\n")
+    toks = _tokens(hlines, 1)
+    names, parents, offsets, channels, end_sites = _parse_hierarchy(toks, source)
+    motion_line = len(hlines)
+    rest = raw[lines_end + len(b"MOTION"):]
+    # the next two non-blank lines: "Frames: N" and "Frame Time: dt"; line k of
+    # `rest` is file line motion_line + k (k = 0 is the rest of the MOTION line)
+    meta = {}
+    cursor, k = 0, 0
+    for key in ("Frames:", "Frame Time:"):
+        while True:
+            if cursor > len(rest):
+                raise BVHError(source, motion_line + k - 1, f"file ends before {key!r}")
+            nxt = rest.find(b"\n", cursor)
+            end = len(rest) if nxt < 0 else nxt
+            line = rest[cursor:end].decode("utf-8", "replace").strip()
+            cursor, k = end + 1, k + 1
+            if line:
+                break
+        line_no = motion_line + k - 1
+        if not line.startswith(key):
+            raise BVHError(source, line_no, f"expected {key!r}, found {line[:40]!r}")
+        meta[key] = (line[len(key):].strip(), line_no)
+    try:
+        n_declared = int(meta["Frames:"][0])
+    except ValueError:
+        raise BVHError(source, meta["Frames:"][1],
+                       f"Frames: {meta['Frames:'][0]!r} is not an integer") from None
+    if n_declared < 0:
+        raise BVHError(source, meta["Frames:"][1], f"Frames: negative count {n_declared}")
+    frame_time = _parse_float(meta["Frame Time:"][0], meta["Frame Time:"][1], source, "Frame Time")
+    if frame_time <= 0:
+        raise BVHError(source, meta["Frame Time:"][1], f"Frame Time: {frame_time} is not positive")
+    first_data_line = line_no + 1
+    body = rest[cursor:] if cursor <= len(rest) else b""
+    C = sum(len(c) for c in channels)
+    counts, n_lines = _token_counts(body)
+    nonempty = np.flatnonzero(counts > 0)
+    wrong = nonempty[counts[nonempty] != C]
+    if len(wrong):
+        k = int(wrong[0])
+        last = k == nonempty[-1]
+        hint = " (truncated file?)" if last and counts[k] < C else ""
+        raise BVHError(source, first_data_line + k,
+                       f"frame has {int(counts[k])} values, expected {C} (one per channel){hint}")
+    n_found = len(nonempty)
+    if n_found != n_declared:
+        where = first_data_line + (int(nonempty[-1]) if n_found else 0)
+        raise BVHError(source, meta["Frames:"][1] if n_found > n_declared else where,
+                       f"Frames: {n_declared} declared but the file has {n_found} data lines"
+                       + (" (truncated file?)" if n_found < n_declared else ""))
+    values = _parse_numbers(body, n_found * C)
+    if values is None:  # slow path only to name the offending line
+        _raise_bad_number(body, first_data_line, source)
+    data = values.reshape(n_found, C)
+    if not np.all(np.isfinite(data)):
+        f = int(np.flatnonzero(~np.all(np.isfinite(data), axis=1))[0])
+        raise BVHError(source, first_data_line + int(nonempty[f]), "non-finite channel value")
+    if length_scale != 1.0:
+        offsets = offsets * length_scale
+        end_sites = {k: v * length_scale for k, v in end_sites.items()}
+        pos_mask = np.array([c in _POS for chans in channels for c in chans], dtype=bool)
+        data[:, pos_mask] *= length_scale
+    bind = Pose(np.ones((len(names), 3)), quat.identity((len(names),)), offsets)
+    try:
+        sk = Skeleton(names, parents, bind)
+    except ValueError as exc:
+        raise BVHError(source, None, str(exc)) from None
+    name = Path(source).stem if source != "<string>" else ""
+    return Motion(sk, tuple(channels), data, frame_time, end_sites, name)
+
+
+def _parse_numbers(body: bytes, expected: int):
+    try:
+        vals = np.array(body.split(), dtype=np.float64)
+    except ValueError:
+        return None
+    return vals if vals.size == expected else None
+
+
+def _raise_bad_number(body: bytes, first_line: int, source: str):
+    for k, line in enumerate(body.split(b"\n")):
+        for tok in line.split():
+            try:
+                float(tok)
+            except ValueError:
+                raise BVHError(source, first_line + k,
+                               f"{tok.decode('utf-8', 'replace')!r} is not a number") from None
+    raise BVHError(source, None, "could not parse the frame data")
+
+
+def load(path, *, length_scale: float = 1.0) -> Motion:
+    """Read a BVH file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.bvh`` file.
+    length_scale : float
+        Multiplies offsets and position channels (e.g. ``0.056444`` for CMU's
+        units to metres).
+
+    Returns
+    -------
+    Motion
+        With ``.skeleton``, ``.clip``, ``.frame_time``, ``.pose`` and
+        ``.world_positions()`` of shape ``(F, J, 3)``.
+
+    Raises
+    ------
+    ValueError (BVHError)
+        For a malformed file, with the line number.
+    """
+    p = Path(os.fspath(path))
+    if not p.is_file():
+        raise ValueError(f"path: no such file {str(p)!r}")
+    return loads(p.read_bytes(), source=str(p), length_scale=length_scale)
+
+
+def dumps(motion: Motion, precision: int = 6) -> str:
+    """BVH text of ``motion`` (see :func:`save`)."""
+    if not isinstance(motion, Motion):
+        raise ValueError(f"motion: expected a Motion, got {type(motion).__name__}")
+    sk = motion.skeleton
+    fmt = f"{{:.{int(precision)}f}}"
+    out = ["HIERARCHY"]
+    children = [[] for _ in range(sk.n_joints)]
+    for j in range(1, sk.n_joints):
+        children[sk.parents[j]].append(j)
+
+    def num(v):
+        s = fmt.format(v)
+        return "0" if float(s) == 0 else s.rstrip("0").rstrip(".") if "." in s else s
+
+    def write(j, depth):  # recursion over the tree depth only
+        ind = "\t" * depth
+        out.append(f"{ind}{'ROOT' if j == 0 else 'JOINT'} {sk.names[j]}")
+        out.append(f"{ind}{{")
+        off = sk.bind.translation[j]
+        out.append(f"{ind}\tOFFSET " + " ".join(num(v) for v in off))
+        ch = motion.channels[j]
+        out.append(f"{ind}\tCHANNELS {len(ch)}" + "".join(" " + c for c in ch))
+        for k in children[j]:
+            write(k, depth + 1)
+        if j in motion.end_sites:
+            out.append(f"{ind}\tEnd Site")
+            out.append(f"{ind}\t{{")
+            out.append(f"{ind}\t\tOFFSET " + " ".join(num(v) for v in motion.end_sites[j]))
+            out.append(f"{ind}\t}}")
+        out.append(f"{ind}}}")
+
+    write(0, 0)
+    out.append("MOTION")
+    out.append(f"Frames: {motion.n_frames}")
+    out.append(f"Frame Time: {motion.frame_time:.7g}")
+    if motion.data.size:
+        body = np.char.mod(f"%.{int(precision)}f", np.round(motion.data, int(precision)) + 0.0)
+        out.extend(" ".join(row) for row in body.tolist())
+    else:
+        out.extend("" for _ in range(motion.n_frames))
+    return "\n".join(out) + "\n"
+
+
+def save(motion: Motion, path, precision: int = 6) -> None:
+    """Write ``motion`` as a BVH file, channel values with ``precision`` decimals.
+
+    Loading the file again gives the same skeleton, channels and end sites and the
+    data to within ``0.5 · 10**-precision``.
+    """
+    Path(os.fspath(path)).write_text(dumps(motion, precision))

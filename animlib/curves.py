@@ -179,6 +179,7 @@ class _PiecewiseCubic:
         c = coeffs
         self._c1 = np.stack([3 * c[:, 0], 2 * c[:, 1], c[:, 2]], axis=1)  # (S, 3, D)
         self._c2 = np.stack([6 * c[:, 0], 2 * c[:, 1]], axis=1)            # (S, 2, D)
+        self._cT = [np.ascontiguousarray(x.transpose(1, 2, 0)) for x in (c, self._c1, self._c2)]
         # |dQ/dt|² as a quartic in u per segment (for fast arc length)
         A, B, C = self._c1[:, 0], self._c1[:, 1], self._c1[:, 2]
         dot = lambda x, y: np.einsum("sd,sd->s", x, y)  # noqa: E731
@@ -201,30 +202,35 @@ class _PiecewiseCubic:
         g = self._grid
         s = len(g) - 1
         if self._uniform:
-            seg = np.floor((t - g[0]) * self._inv_h[0]).astype(np.intp)
-        else:
-            seg = np.searchsorted(g, t, side="right") - 1
-        seg = np.clip(seg, 0, s - 1)
-        u = (t - g[seg]) * self._inv_h[seg]
-        return seg, u
+            x = (t - g[0]) * self._inv_h[0]
+            seg = np.clip(x.astype(np.intp), 0, s - 1)   # t >= g[0]: truncation is floor
+            return seg, x - seg
+        seg = np.clip(np.searchsorted(g, t, side="right") - 1, 0, s - 1)
+        return seg, (t - g[seg]) * self._inv_h[seg]
 
     def _check_t(self, t):
         return _check_range(t, "t", self._grid[0], self._grid[-1])
 
     def _eval_seg(self, seg, u, derivative):
-        """Evaluate on known segments (no checks); result (..., D)."""
-        if derivative == 0:
-            c = self._c[seg]
-            u = u[..., None]
-            return ((c[..., 0, :] * u + c[..., 1, :]) * u + c[..., 2, :]) * u + c[..., 3, :]
+        """Evaluate on known segments (no checks); result (..., D).
+
+        Coefficients are stored as (power, D, S) so that one ``np.take`` gathers
+        contiguous rows and Horner's rule runs on contiguous (D, N) arrays.
+        """
+        shape = np.shape(seg)
+        seg, u = np.ravel(seg), np.ravel(u)
+        k = np.take(self._cT[derivative], seg, axis=2)
+        out = k[0] * u
+        last = len(k) - 1
+        for i in range(1, last + 1):   # Horner over the 2-4 powers, not over samples
+            out += k[i]
+            if i < last:
+                out *= u
         if derivative == 1:
-            c = self._c1[seg]
-            uu = u[..., None]
-            ih = self._inv_h[seg][..., None]
-            return ((c[..., 0, :] * uu + c[..., 1, :]) * uu + c[..., 2, :]) * ih
-        c = self._c2[seg]
-        ih = self._inv_h[seg][..., None]
-        return (c[..., 0, :] * u[..., None] + c[..., 1, :]) * (ih * ih)
+            out *= self._inv_h[seg]
+        elif derivative == 2:
+            out *= self._inv_h[seg] ** 2
+        return out.T.reshape(shape + (out.shape[0],))
 
     def evaluate(self, t, derivative=0):
         """Points (``derivative=0``) or derivatives (1, 2) with respect to ``t``.

@@ -1,0 +1,315 @@
+"""Pictures for the checker: the reference as a grey ghost, the student's output
+coloured by error, the worst case marked.
+
+A picture is a function ``CheckResult -> Figure | ndarray | None``; the factories
+here build them for you:
+
+- :func:`series` — 1D data against a parameter (e.g. rotation angle against t),
+  matplotlib.
+- :func:`points_2d` — 2D points or curves (e.g. curve positions on a t grid),
+  matplotlib.
+- :func:`frames_3d` — 3D arrows per case (rotated frames, rotated vectors),
+  rendered off-screen with pyvista (env ``VTK_DEFAULT_OPENGL_WINDOW=vtkEGLRenderWindow``)
+  and framed in a matplotlib figure with a caption; falls back to matplotlib's
+  3D axes when VTK cannot render.
+
+Figures are made with :class:`matplotlib.figure.Figure` directly (not pyplot),
+so they never leak into a notebook's inline output or an ipympl canvas.
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["error_colour", "pick", "series", "points_2d", "frames_3d", "GHOST"]
+
+#: Colour of the reference ("ghost") drawing.
+GHOST = (0.62, 0.62, 0.62)
+
+
+def error_colour(err: float, tol: float) -> tuple:
+    """RGB colour for an error: green up to ``tol``, through yellow to red at ``1000·tol``."""
+    from matplotlib import colormaps
+
+    if not math.isfinite(err):
+        x = 1.0
+    elif err <= tol or tol <= 0:
+        x = 0.0 if err <= tol else 1.0
+    else:
+        x = min(1.0, 0.15 + 0.85 * math.log10(err / tol) / 3.0)
+    return tuple(float(c) for c in colormaps["RdYlGn_r"](0.05 + 0.9 * x)[:3])
+
+
+def pick(result, n: int = 8, *, usable: Callable | None = None) -> list:
+    """Choose up to ``n`` records to draw: the worst one, each sub-test's worst, then others.
+
+    Only records with an output (and passing ``usable(record)``) are drawn. They come back
+    in their original order; the worst overall is ``result.worst``.
+    """
+    recs = [r for r in result.records if r.out is not None and (usable is None or usable(r))]
+    if not recs:
+        return []
+    chosen = []
+    w = result.worst
+    if w in recs:
+        chosen.append(w)
+    by_sub = {}
+    for r in recs:
+        if r.subtest not in by_sub or r.error > by_sub[r.subtest].error:
+            by_sub[r.subtest] = r
+    for r in by_sub.values():
+        if r not in chosen:
+            chosen.append(r)
+    for r in recs:
+        if len(chosen) >= n:
+            break
+        if r not in chosen:
+            chosen.append(r)
+    chosen = chosen[:n]
+    order = {id(r): i for i, r in enumerate(result.records)}
+    return sorted(chosen, key=lambda r: order[id(r)])
+
+
+def _tol(result, rec) -> float:
+    for s in result.subtests:
+        if s.name == rec.subtest:
+            return s.tol
+    return 0.0
+
+
+def _new_figure(w: float, h: float):
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=(w, h), dpi=80, layout="constrained")
+
+
+def _short(label: str, n: int = 38) -> str:
+    return label if len(label) <= n else label[: n - 1] + "…"
+
+
+def series(extract: Callable, *, xlabel: str, ylabel: str, title: str = "",
+           n: int = 4, usable: Callable | None = None,
+           errors: Callable | None = None) -> Callable:
+    """Picture factory for 1D data against a parameter.
+
+    Parameters
+    ----------
+    extract : callable ``record -> (x, y_ref, y_out)``
+        Three 1D arrays of the same length for one case.
+    xlabel, ylabel, title : str
+        Axis labels and the title.
+    n : int
+        At most this many cases, one panel each.
+    usable : callable ``record -> bool``, optional
+        Which records can be drawn (e.g. only those with a ``t`` grid).
+    errors : callable ``record -> array``, optional
+        Per-point errors in the sub-test's unit, for the colours; by default
+        ``|y_out − y_ref|``.
+    """
+
+    def picture(result):
+        recs = pick(result, n, usable=usable)
+        if not recs:
+            return None
+        worst = result.worst
+        fig = _new_figure(3.0 * len(recs) + 0.4, 2.9)
+        axs = fig.subplots(1, len(recs), squeeze=False)[0]
+        for ax, rec in zip(axs, recs, strict=True):
+            x, y_ref, y_out = (np.asarray(a, dtype=float) for a in extract(rec))
+            tol = _tol(result, rec)
+            ax.plot(x, y_ref, color=GHOST, lw=5, alpha=0.6, label="reference", zorder=1)
+            err = (np.abs(y_out - y_ref) if errors is None
+                   else np.broadcast_to(np.asarray(errors(rec), dtype=float), x.shape))
+            cols = [error_colour(float(e), max(tol, 1e-300)) for e in err]
+            ax.scatter(x, y_out, c=cols, s=22, edgecolors="k", linewidths=0.4,
+                       label="yours", zorder=2)
+            if rec is worst and not rec.ok and len(err):
+                k = int(np.nanargmax(np.where(np.isfinite(err), err, np.inf)))
+                ax.scatter([x[k]], [y_out[k]], s=180, facecolors="none",
+                           edgecolors="red", linewidths=2, zorder=3, label="worst")
+            mark = "✓" if rec.ok else "✗"
+            ax.set_title(f"{mark} {_short(rec.subtest, 30)}\n{_short(rec.case.label)}",
+                         fontsize=8, color="#1a7f37" if rec.ok else "#cf222e")
+            ax.set_xlabel(xlabel, fontsize=8)
+            ax.tick_params(labelsize=7)
+        axs[0].set_ylabel(ylabel, fontsize=8)
+        axs[0].legend(fontsize=7, loc="best")
+        if title:
+            fig.suptitle(title, fontsize=9)
+        return fig
+
+    return picture
+
+
+def points_2d(extract: Callable, *, title: str = "", n: int = 4,
+              usable: Callable | None = None, equal: bool = True) -> Callable:
+    """Picture factory for 2D points: ghost polyline for the reference, dots coloured by error.
+
+    ``extract(record) -> (ref_xy, out_xy)``, two ``(N, 2)`` arrays.
+    """
+
+    def picture(result):
+        recs = pick(result, n, usable=usable)
+        if not recs:
+            return None
+        worst = result.worst
+        fig = _new_figure(3.0 * len(recs) + 0.4, 3.0)
+        axs = fig.subplots(1, len(recs), squeeze=False)[0]
+        for ax, rec in zip(axs, recs, strict=True):
+            ref_xy, out_xy = (np.asarray(a, dtype=float).reshape(-1, 2) for a in extract(rec))
+            tol = _tol(result, rec)
+            ax.plot(ref_xy[:, 0], ref_xy[:, 1], color=GHOST, lw=5, alpha=0.6,
+                    label="reference")
+            err = np.linalg.norm(out_xy - ref_xy, axis=-1)
+            cols = [error_colour(float(e), max(tol, 1e-300)) for e in err]
+            ax.scatter(out_xy[:, 0], out_xy[:, 1], c=cols, s=18, edgecolors="k",
+                       linewidths=0.4, label="yours", zorder=2)
+            if rec is worst and not rec.ok and len(err):
+                k = int(np.argmax(np.where(np.isfinite(err), err, np.inf)))
+                ax.scatter(out_xy[k, 0], out_xy[k, 1], s=180, facecolors="none",
+                           edgecolors="red", linewidths=2, zorder=3, label="worst")
+            if equal:
+                ax.set_aspect("equal", adjustable="datalim")
+            ax.set_title(f"{'✓' if rec.ok else '✗'} {_short(rec.case.label)}", fontsize=8,
+                         color="#1a7f37" if rec.ok else "#cf222e")
+            ax.tick_params(labelsize=7)
+        axs[0].legend(fontsize=7, loc="best")
+        if title:
+            fig.suptitle(title, fontsize=9)
+        return fig
+
+    return picture
+
+
+def _pyvista_arrows(items, spacing: float, height: int = 220) -> np.ndarray:
+    """Render ``items`` = [(ref_dirs, out_dirs, colour, is_worst)] side by side; RGB array."""
+    import pyvista as pv
+
+    width = int(height * ((len(items) - 1) * spacing + 3.1) / 3.1)
+    pl = pv.Plotter(off_screen=True, window_size=[width, height])
+    try:
+        pl.set_background("white")
+        ghosts, worst_rings = [], []
+        coloured: dict[tuple, list] = {}
+        for i, (ref_dirs, out_dirs, colour, is_worst) in enumerate(items):
+            o = np.array([i * spacing, 0.0, 0.0])
+            for d in ref_dirs:
+                L = float(np.linalg.norm(d))
+                if L > 1e-12:
+                    ghosts.append(pv.Arrow(start=o, direction=d, scale=L, tip_radius=0.12,
+                                           shaft_radius=0.05))
+            for d in out_dirs:
+                L = float(np.linalg.norm(d))
+                if L > 1e-12 and np.all(np.isfinite(d)):
+                    coloured.setdefault(colour, []).append(
+                        pv.Arrow(start=o, direction=d, scale=min(L, 3.0), tip_radius=0.07,
+                                 shaft_radius=0.022))
+            pl.add_mesh(pv.Sphere(radius=0.06, center=o), color="black")
+            if is_worst:
+                worst_rings.append(pv.Disc(center=o, inner=1.25, outer=1.35, normal=(0, 1, 0),
+                                           c_res=48))
+        if ghosts:
+            pl.add_mesh(pv.merge(ghosts), color=GHOST, opacity=0.45)
+        for colour, meshes in coloured.items():
+            pl.add_mesh(pv.merge(meshes), color=colour)
+        for ring in worst_rings:
+            pl.add_mesh(ring, color="red")
+        cx = (len(items) - 1) * spacing / 2
+        pl.enable_parallel_projection()
+        pl.camera_position = [(cx + 4.0, -20.0, 8.0), (cx, 0.0, 0.0), (0, 0, 1)]
+        pl.camera.parallel_scale = 1.55
+        pl.render()
+        return np.asarray(pl.screenshot(return_img=True))
+    finally:
+        pl.close()
+
+
+def _mpl_arrows(ax, items, spacing: float) -> None:
+    for i, (ref_dirs, out_dirs, colour, is_worst) in enumerate(items):
+        o = np.array([i * spacing, 0.0, 0.0])
+        for d in ref_dirs:
+            ax.quiver(*o, *d, color=GHOST, linewidth=4, alpha=0.5, arrow_length_ratio=0.15)
+        for d in out_dirs:
+            if np.all(np.isfinite(d)):
+                ax.quiver(*o, *d, color=colour, linewidth=1.5, arrow_length_ratio=0.15)
+        if is_worst:
+            th = np.linspace(0, 2 * np.pi, 60)
+            ax.plot(o[0] + 1.3 * np.cos(th), 0 * th, 1.3 * np.sin(th), color="red")
+    ax.set_xlim(-1.3, (len(items) - 1) * spacing + 1.3)
+    ax.set_ylim(-1.3, 1.3)
+    ax.set_zlim(-1.3, 1.3)
+    ax.set_box_aspect(((len(items) - 1) * spacing + 2.6, 2.6, 2.6))
+    ax.set_axis_off()
+
+
+def frames_3d(to_dirs: Callable, *, title: str = "", n: int = 6,
+              usable: Callable | None = None, backend: str = "auto") -> Callable:
+    """Picture factory for 3D arrows per case (rotated frames or vectors).
+
+    Parameters
+    ----------
+    to_dirs : callable ``(array, case) -> (k, 3)``
+        Directions to draw from a reference or student output, e.g. the three
+        columns of a rotation matrix (a frame) or one rotated vector. Called
+        with the reference output and with the student's.
+    title : str
+        Figure title.
+    n : int
+        At most this many cases, side by side.
+    usable : callable ``record -> bool``, optional
+        Which records can be drawn.
+    backend : {"auto", "pyvista", "matplotlib"}
+        ``"auto"`` renders with pyvista off-screen and falls back to
+        matplotlib's 3D axes if that fails.
+    """
+
+    def picture(result):
+        recs = pick(result, n, usable=usable)
+        if not recs:
+            return None
+        worst = result.worst
+        items = []
+        for rec in recs:
+            with np.errstate(all="ignore"):
+                ref_d = np.asarray(to_dirs(rec.ref, rec.case), dtype=float).reshape(-1, 3)
+                out_d = np.asarray(to_dirs(rec.out, rec.case), dtype=float).reshape(-1, 3)
+            items.append((ref_d, out_d, error_colour(rec.error, _tol(result, rec)),
+                          rec is worst and not rec.ok))
+        spacing = 2.8
+        img = None
+        if backend in ("auto", "pyvista"):
+            try:
+                img = _pyvista_arrows(items, spacing)
+            except Exception:
+                if backend == "pyvista":
+                    raise
+        fig = _new_figure(min(2.2 * len(items) + 1.0, 12.0), 3.4)
+        gs = fig.add_gridspec(2, 1, height_ratios=[3, 1])
+        if img is not None:
+            ax = fig.add_subplot(gs[0])
+            ax.imshow(img)
+            ax.set_axis_off()
+        else:
+            ax = fig.add_subplot(gs[0], projection="3d")
+            ax.view_init(elev=20, azim=-90)
+            _mpl_arrows(ax, items, spacing)
+        cap = fig.add_subplot(gs[1])
+        cap.set_axis_off()
+        lines = []
+        for i, rec in enumerate(recs):
+            mark = "✓" if rec.ok else "✗"
+            star = "  ← worst" if items[i][3] else ""
+            err = "—" if not math.isfinite(rec.error) else f"{rec.error:.2g}"
+            lines.append(f"{i + 1}. {mark} {_short(rec.case.label, 44)} (error {err}){star}")
+        half = (len(lines) + 1) // 2
+        cap.text(0.0, 1.0, "\n".join(lines[:half]), va="top", fontsize=7, family="monospace",
+                 transform=cap.transAxes)
+        cap.text(0.5, 1.0, "\n".join(lines[half:]), va="top", fontsize=7, family="monospace",
+                 transform=cap.transAxes)
+        fig.suptitle(title or "grey: reference · coloured: yours (green = right, red = wrong)",
+                     fontsize=8)
+        return fig
+
+    return picture

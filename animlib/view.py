@@ -1,0 +1,612 @@
+"""3D views for the lessons, drawn with pyvista.
+
+The module is organised in sections, one per topic; later lessons add their
+own section at the end and name their functions after what they draw.
+
+* **Showing** -- :func:`backend` picks the Jupyter backend (``"static"`` in CI
+  and headless runs, ``"trame"`` in a live JupyterLab so a person can rotate the
+  view), :func:`make_plotter`, :func:`show`, :func:`screenshot`, :func:`to_png`.
+* **Sliders** -- :class:`SliderView`: ipywidgets sliders that change a pyvista
+  scene.  The picture is an ``ipywidgets.Image`` refreshed from an off-screen
+  screenshot (works headless, in nbval and in a real browser) or, with the
+  trame backend, the interactive trame view itself.
+* **Rotations** (lessons 01, 02) -- :func:`airplane` (an asymmetric test
+  subject), :func:`rotated_object`, :func:`set_rotation`, :func:`frames`,
+  :func:`rotation_explorer`, :func:`interpolation_explorer`.
+
+Conventions: rotations are given either as unit quaternions ``(..., 4)`` in
+``(w, x, y, z)`` order or as rotation matrices ``(..., 3, 3)`` acting on column
+vectors (``v' = R v``); angles are radians in the API and degrees only in
+slider labels.
+
+Headless rendering needs ``VTK_DEFAULT_OPENGL_WINDOW=vtkEGLRenderWindow`` on a
+Linux machine without a display; this module sets it (if unset) on import when
+neither ``DISPLAY`` nor ``WAYLAND_DISPLAY`` is present.
+"""
+from __future__ import annotations
+
+import io
+import os
+import sys
+from typing import Callable, Mapping
+
+import numpy as np
+
+from ._validate import as_float_array
+
+if sys.platform.startswith("linux") and not (
+    os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+):
+    os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+
+import pyvista as pv  # noqa: E402
+
+__all__ = [
+    "backend",
+    "make_plotter",
+    "show",
+    "screenshot",
+    "to_png",
+    "SliderView",
+    "airplane",
+    "as_matrix",
+    "rotated_object",
+    "set_axis",
+    "set_rotation",
+    "frames",
+    "frames_mesh",
+    "rotation_explorer",
+    "interpolation_explorer",
+]
+
+#: Axis colours used by every frame drawing: x red, y green, z blue.
+AXIS_COLORS = np.array([[220, 50, 47], [60, 160, 60], [38, 110, 210]], dtype=np.uint8)
+
+_TRUE = {"1", "true", "yes", "on"}
+
+
+# --------------------------------------------------------------------------
+# Showing
+# --------------------------------------------------------------------------
+
+def _env_flag(name: str) -> bool:
+    return os.environ.get(name, "").strip().lower() in _TRUE
+
+
+def backend() -> str:
+    """Return the pyvista Jupyter backend to use: ``"static"`` or ``"trame"``.
+
+    The choice is automatic:
+
+    1. ``ANIMLIB_VIEW_BACKEND`` (``static`` or ``trame``) forces a backend.
+    2. ``"static"`` when ``ANIMLIB_HEADLESS``, ``CI`` or ``PYVISTA_OFF_SCREEN``
+       is set to a true value (CI, nbval, the published site, tests).
+    3. ``"static"`` when the kernel was not started by a Jupyter server
+       (``JPY_SESSION_NAME`` is absent: a script, nbclient or nbval).
+    4. ``"static"`` when trame is not installed; otherwise ``"trame"``, the
+       interactive backend in which the view can be rotated with the mouse.
+
+    Returns
+    -------
+    str
+        ``"static"`` or ``"trame"``.
+    """
+    forced = os.environ.get("ANIMLIB_VIEW_BACKEND", "").strip().lower()
+    if forced in ("static", "trame"):
+        return forced
+    if any(_env_flag(k) for k in ("ANIMLIB_HEADLESS", "CI", "PYVISTA_OFF_SCREEN")):
+        return "static"
+    if not os.environ.get("JPY_SESSION_NAME"):
+        return "static"
+    try:
+        import trame_vtk  # noqa: F401
+    except ImportError:
+        return "static"
+    return "trame"
+
+
+def make_plotter(window_size: tuple[int, int] = (480, 360), *,
+                 interactive: bool | None = None) -> pv.Plotter:
+    """Create a pyvista plotter with the lessons' look (white background).
+
+    Parameters
+    ----------
+    window_size : (int, int), optional
+        Width and height in pixels.
+    interactive : bool, optional
+        ``True`` builds a notebook plotter for the trame backend; ``False``
+        an off-screen plotter for screenshots.  Default: ``backend() == "trame"``.
+
+    Returns
+    -------
+    pyvista.Plotter
+    """
+    if interactive is None:
+        interactive = backend() == "trame"
+    if interactive:
+        p = pv.Plotter(notebook=True, window_size=list(window_size))
+    else:
+        p = pv.Plotter(off_screen=True, window_size=list(window_size))
+    p.set_background("white")
+    return p
+
+
+def show(plotter: pv.Plotter, *, jupyter_backend: str | None = None, **kwargs):
+    """Show ``plotter`` with the automatic backend (see :func:`backend`).
+
+    Outside IPython this renders off-screen and returns the screenshot instead
+    of opening a window, so scripts and tests never block.
+
+    Returns
+    -------
+    object
+        Whatever :meth:`pyvista.Plotter.show` returns (``None`` in a notebook),
+        or the ``(H, W, 3)`` screenshot outside IPython.
+    """
+    if not _in_ipython():
+        return screenshot(plotter)
+    return plotter.show(jupyter_backend=jupyter_backend or backend(), **kwargs)
+
+
+def _in_ipython() -> bool:
+    try:
+        from IPython import get_ipython
+    except ImportError:  # pragma: no cover - IPython comes with jupyter
+        return False
+    return get_ipython() is not None
+
+
+def screenshot(plotter: pv.Plotter) -> np.ndarray:
+    """Render ``plotter`` and return its picture.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(H, W, 3)`` ``uint8`` RGB image.
+    """
+    plotter.render()  # a fresh frame before every screenshot (pyvista pitfall)
+    img = plotter.screenshot(return_img=True)
+    return np.asarray(img)[..., :3].astype(np.uint8, copy=False)
+
+
+def to_png(img: np.ndarray) -> bytes:
+    """Encode an ``(H, W, 3)`` or ``(H, W, 4)`` ``uint8`` image as PNG bytes."""
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(img)).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+# --------------------------------------------------------------------------
+# Sliders
+# --------------------------------------------------------------------------
+
+class SliderView:
+    """ipywidgets sliders that change a pyvista scene, and the scene's picture.
+
+    Moving a slider calls ``update(plotter, **values)`` with the current value
+    of every slider; the callback changes actors (e.g. ``actor.user_matrix``)
+    and may return a short text shown under the sliders.  Then the picture is
+    refreshed:
+
+    * ``"static"`` backend: a new off-screen screenshot goes into an
+      ``ipywidgets.Image`` -- visible as a changed image in the page, also in a
+      headless browser;
+    * ``"trame"`` backend: the interactive trame view is updated, and the mouse
+      still rotates it.
+
+    Parameters
+    ----------
+    plotter : pyvista.Plotter
+        The scene (see :func:`make_plotter`).
+    update : callable
+        ``update(plotter, **values) -> str | None``.
+    sliders : mapping of str to ipywidgets.Widget
+        Named value widgets (``FloatSlider``...); the names are the keyword
+        arguments of ``update``.
+    jupyter_backend : str, optional
+        ``"static"`` or ``"trame"``; default :func:`backend`.
+
+    Attributes
+    ----------
+    widget : ipywidgets.VBox
+        What the notebook displays.
+    image : numpy.ndarray
+        The last picture (``(H, W, 3)`` ``uint8``), for assertions in lessons.
+    """
+
+    def __init__(self, plotter: pv.Plotter, update: Callable[..., str | None],
+                 sliders: Mapping[str, object], *, jupyter_backend: str | None = None):
+        import ipywidgets as widgets
+
+        self.plotter = plotter
+        self._update = update
+        self.sliders = dict(sliders)
+        self.backend = jupyter_backend or backend()
+        self.label = widgets.HTML()
+        self.image = np.zeros((1, 1, 3), np.uint8)
+        self._viewer = None
+        self._run_update()
+        view = None
+        if self.backend == "trame":
+            try:
+                view = plotter.show(jupyter_backend="trame", return_viewer=True)
+                self._viewer = getattr(view, "viewer", None)
+            except Exception:  # trame cannot start here: fall back to pictures
+                self.backend, view = "static", None
+        self.image = screenshot(plotter)
+        if view is None:
+            view = widgets.Image(value=to_png(self.image), format="png")
+        self._view = view
+        for w in self.sliders.values():
+            w.observe(self._on_change, names="value")
+        self.widget = widgets.VBox([*self.sliders.values(), self.label, view])
+
+    @property
+    def values(self) -> dict:
+        """Current slider values by name."""
+        return {k: w.value for k, w in self.sliders.items()}
+
+    def _run_update(self) -> None:
+        text = self._update(self.plotter, **self.values)
+        self.label.value = "" if text is None else str(text)
+
+    def _on_change(self, _change=None) -> None:
+        self._run_update()
+        self.image = screenshot(self.plotter)
+        if self._viewer is not None:
+            self._viewer.update()
+        elif hasattr(self._view, "format"):
+            self._view.value = to_png(self.image)
+
+    def set(self, **values) -> np.ndarray:
+        """Move sliders programmatically (as a person would) and return the picture.
+
+        Raises
+        ------
+        ValueError
+            If a name is not one of the sliders.
+        """
+        for k in values:
+            if k not in self.sliders:
+                raise ValueError(f"values: unknown slider {k!r}; sliders are {list(self.sliders)}")
+        for w in self.sliders.values():
+            w.unobserve(self._on_change, names="value")
+        try:
+            for k, v in values.items():
+                self.sliders[k].value = v
+        finally:
+            for w in self.sliders.values():
+                w.observe(self._on_change, names="value")
+        self._on_change()
+        return self.image
+
+    def _repr_mimebundle_(self, **kwargs):
+        # The widget for live front ends, and a PNG for front ends without a
+        # widget manager (nbconvert HTML, GitHub): the view is never blank.
+        bundle = self.widget._repr_mimebundle_(**kwargs) or {}
+        bundle = dict(bundle)
+        bundle.setdefault("text/plain", f"SliderView({', '.join(self.sliders)})")
+        bundle["image/png"] = to_png(self.image)
+        return bundle
+
+
+# --------------------------------------------------------------------------
+# Rotations (lessons 01 and 02)
+# --------------------------------------------------------------------------
+
+def airplane() -> pv.PolyData:
+    """A small toy airplane: an asymmetric subject that shows any rotation.
+
+    Nose along +x, left wing along +y, tail fin up +z, about 2 units long and
+    centred on the origin.  Cell data ``"rgb"`` (``uint8``, (n_cells, 3))
+    colours the parts: body grey, wings blue, fin red, nose yellow.
+
+    Returns
+    -------
+    pyvista.PolyData
+    """
+    parts = [
+        (pv.Box((-1.0, 0.8, -0.12, 0.12, -0.12, 0.12)), (150, 150, 150)),   # body
+        (pv.Cone(center=(0.95, 0, 0), direction=(1, 0, 0), height=0.3,
+                 radius=0.12, resolution=16), (235, 190, 30)),              # nose
+        (pv.Box((-0.1, 0.25, -1.0, 1.0, -0.03, 0.03)), (38, 110, 210)),     # wings
+        (pv.Box((-0.95, -0.75, -0.35, 0.35, -0.02, 0.02)), (38, 110, 210)),  # tailplane
+        (pv.Box((-1.0, -0.75, -0.02, 0.02, 0.1, 0.55)), (220, 50, 47)),     # fin
+    ]
+    meshes = []
+    for mesh, rgb in parts:
+        mesh = mesh.triangulate()
+        mesh.cell_data["rgb"] = np.tile(np.array(rgb, np.uint8), (mesh.n_cells, 1))
+        meshes.append(mesh)
+    return pv.merge(meshes)
+
+
+def as_matrix(rotation, name: str = "rotation") -> np.ndarray:
+    """Return rotation matrices ``(..., 3, 3)`` from quaternions or matrices.
+
+    Parameters
+    ----------
+    rotation : array_like, shape (..., 4) or (..., 3, 3)
+        Unit quaternions ``(w, x, y, z)`` or rotation matrices (column vectors).
+    name : str
+        The argument's name for error messages.
+
+    Raises
+    ------
+    ValueError
+        If the shape is neither ``(..., 4)`` nor ``(..., 3, 3)``, or values are
+        not finite (unit-ness of quaternions is checked by
+        :func:`animlib.quaternion.to_matrix`).
+    """
+    a = as_float_array(rotation, name)
+    if a.ndim >= 1 and a.shape[-1] == 4:
+        from . import quaternion as quat
+
+        return quat.to_matrix(a)
+    if a.ndim >= 2 and a.shape[-2:] == (3, 3):
+        return a
+    raise ValueError(f"{name}: expected a quaternion (..., 4) or a matrix (..., 3, 3), "
+                     f"got shape {a.shape}")
+
+
+def _homogeneous(m: np.ndarray, translation=None) -> np.ndarray:
+    h = np.zeros(m.shape[:-2] + (4, 4))
+    h[..., :3, :3] = m
+    h[..., 3, 3] = 1.0
+    if translation is not None:
+        h[..., :3, 3] = translation
+    return h
+
+
+def _world_axes(p: pv.Plotter, length: float = 1.6) -> None:
+    p.add_mesh(frames_mesh(np.eye(3)[None], scale=length), scalars="rgb", rgb=True,
+               line_width=2, name="world_axes")
+
+
+def rotated_object(rotation=None, *, axis=None, plotter: pv.Plotter | None = None,
+                   mesh: pv.PolyData | None = None, ghost: bool = True,
+                   window_size: tuple[int, int] = (480, 360)) -> pv.Plotter:
+    """A scene with ``mesh`` rotated by ``rotation``, its rest pose as a ghost.
+
+    Parameters
+    ----------
+    rotation : array_like, shape (4,) or (3, 3), optional
+        Unit quaternion ``(w, x, y, z)`` or rotation matrix; default identity.
+    axis : array_like, shape (3,), optional
+        Rotation axis to draw as a black line through the origin.
+    plotter : pyvista.Plotter, optional
+        Draw into this plotter; default a new one (:func:`make_plotter`).
+    mesh : pyvista.PolyData, optional
+        The subject; default :func:`airplane`.  Cell data ``"rgb"`` colours it.
+    ghost : bool, optional
+        Draw the unrotated mesh as a translucent grey ghost (default true).
+
+    Returns
+    -------
+    pyvista.Plotter
+        The actors are named ``"object"``, ``"ghost"``, ``"axis"`` and
+        ``"world_axes"`` (``plotter.actors[name]``); change the rotation with
+        :func:`set_rotation`.
+    """
+    p = plotter if plotter is not None else make_plotter(window_size)
+    mesh = airplane() if mesh is None else mesh
+    if ghost:
+        p.add_mesh(mesh.copy(), color="lightgrey", opacity=0.25, name="ghost")
+    kw = {"scalars": "rgb", "rgb": True} if "rgb" in mesh.cell_data else {"color": "orange"}
+    p.add_mesh(mesh, name="object", smooth_shading=False, **kw)
+    _world_axes(p)
+    if axis is not None:
+        set_axis(p, axis)
+    set_rotation(p, np.eye(3) if rotation is None else rotation)
+    p.camera_position = [(3.0, -3.6, 2.2), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
+    return p
+
+
+def set_axis(plotter: pv.Plotter, axis, length: float = 2.0) -> None:
+    """Draw (or move) the rotation-axis line of a :func:`rotated_object` scene.
+
+    Raises
+    ------
+    ValueError
+        If ``axis`` is not a finite, non-zero 3-vector.
+    """
+    a = as_float_array(axis, "axis", trailing=(3,))
+    n = float(np.linalg.norm(a))
+    if n == 0.0:
+        raise ValueError("axis: the rotation axis must not be the zero vector")
+    a = a / n * length
+    plotter.add_mesh(pv.Line(-a, a), color="black", line_width=4, name="axis")
+
+
+def set_rotation(plotter: pv.Plotter, rotation, name: str = "object") -> None:
+    """Rotate the actor ``name`` of ``plotter`` to ``rotation`` (quaternion or matrix)."""
+    m = as_matrix(rotation)
+    if m.shape != (3, 3):
+        raise ValueError(f"rotation: expected one rotation, got shape {m.shape}")
+    plotter.actors[name].user_matrix = _homogeneous(m)
+
+
+def frames_mesh(rotations, positions=None, *, scale: float = 1.0) -> pv.PolyData:
+    """Line segments of the coordinate frames of many rotations, in one mesh.
+
+    Frame ``i`` is three segments from ``positions[i]`` along the columns of
+    ``R_i`` (the rotated x, y, z axes), coloured red, green, blue.  Built in one
+    vectorised pass, no loop over frames.
+
+    Parameters
+    ----------
+    rotations : array_like, shape (N, 4) or (N, 3, 3)
+        Unit quaternions ``(w, x, y, z)`` or rotation matrices.
+    positions : array_like, shape (N, 3), optional
+        Frame origins; default all at the origin.
+    scale : float, optional
+        Axis length.
+
+    Returns
+    -------
+    pyvista.PolyData
+        ``3 N`` line cells with cell data ``"rgb"`` and ``"frame"`` (its index).
+    """
+    m = as_matrix(rotations, "rotations")
+    if m.ndim == 2:
+        m = m[None]
+    m = m.reshape(-1, 3, 3)
+    n = m.shape[0]
+    if positions is None:
+        pos = np.zeros((n, 3))
+    else:
+        pos = as_float_array(positions, "positions", trailing=(3,)).reshape(-1, 3)
+        if pos.shape[0] != n:
+            raise ValueError(f"positions: expected {n} positions, got {pos.shape[0]}")
+    tips = pos[:, None, :] + scale * np.swapaxes(m, -1, -2)     # (N, 3 axes, 3)
+    points = np.concatenate([pos, tips.reshape(-1, 3)])          # origins first
+    origin_idx = np.repeat(np.arange(n), 3)
+    tip_idx = n + np.arange(3 * n)
+    lines = np.column_stack([np.full(3 * n, 2), origin_idx, tip_idx]).ravel()
+    poly = pv.PolyData(points, lines=lines)
+    poly.cell_data["rgb"] = np.tile(AXIS_COLORS, (n, 1))
+    poly.cell_data["frame"] = origin_idx
+    return poly
+
+
+def frames(rotations, positions=None, *, plotter: pv.Plotter | None = None,
+           scale: float = 1.0, line_width: float = 3.0, name: str = "frames",
+           window_size: tuple[int, int] = (480, 360)) -> pv.Plotter:
+    """Draw coordinate frames (red x, green y, blue z) of many rotations.
+
+    Parameters are those of :func:`frames_mesh`, plus the plotter to draw into
+    (default a new one) and the actor ``name`` (drawing again under the same
+    name replaces the frames).
+
+    Returns
+    -------
+    pyvista.Plotter
+    """
+    p = plotter if plotter is not None else make_plotter(window_size)
+    p.add_mesh(frames_mesh(rotations, positions, scale=scale), scalars="rgb", rgb=True,
+               line_width=line_width, name=name)
+    return p
+
+
+def rotation_explorer(axis=(0.0, 0.0, 1.0), angle: float = np.pi / 3, *,
+                      window_size: tuple[int, int] = (480, 360),
+                      jupyter_backend: str | None = None) -> SliderView:
+    """The toy airplane rotated about an axis, with axis and angle sliders.
+
+    The sliders are the axis components x, y, z (the axis is normalised; the
+    zero vector is reported, not drawn) and the angle in degrees.  The rotation
+    is the quaternion ``(cos φ/2, a sin φ/2)`` of the lecture's "Kvaterniony".
+
+    Parameters
+    ----------
+    axis : array_like, shape (3,)
+        Initial axis (need not be unit).
+    angle : float
+        Initial angle in radians.
+
+    Returns
+    -------
+    SliderView
+    """
+    import ipywidgets as widgets
+
+    from . import quaternion as quat
+
+    ax = as_float_array(axis, "axis", trailing=(3,))
+    kw = {"min": -1.0, "max": 1.0, "step": 0.05, "continuous_update": False}
+    sliders = {
+        "x": widgets.FloatSlider(value=float(ax[0]), description="axis x", **kw),
+        "y": widgets.FloatSlider(value=float(ax[1]), description="axis y", **kw),
+        "z": widgets.FloatSlider(value=float(ax[2]), description="axis z", **kw),
+        "degrees": widgets.FloatSlider(value=float(np.degrees(angle)), min=-180, max=180,
+                                       step=1, description="angle °",
+                                       continuous_update=False),
+    }
+    p = rotated_object(axis=ax if np.any(ax) else None, window_size=window_size,
+                       plotter=make_plotter(window_size, interactive=_interactive(jupyter_backend)))
+
+    def update(p, x, y, z, degrees):
+        a = np.array([x, y, z])
+        if not np.any(a):
+            return "<b>the axis is the zero vector: choose a direction</b>"
+        q = quat.from_axis_angle(a / np.linalg.norm(a), np.radians(degrees))
+        set_axis(p, a)
+        set_rotation(p, q)
+        w, qx, qy, qz = q
+        return f"q = ({w:.3f}, {qx:.3f}, {qy:.3f}, {qz:.3f})"
+
+    return SliderView(p, update, sliders, jupyter_backend=jupyter_backend)
+
+
+def _interactive(jupyter_backend: str | None) -> bool:
+    return (jupyter_backend or backend()) == "trame"
+
+
+def interpolation_explorer(q0, q1, *, methods=("slerp", "nlerp"), shortest: bool = True,
+                           n_trail: int = 21, window_size: tuple[int, int] = (480, 360),
+                           jupyter_backend: str | None = None) -> SliderView:
+    """Interpolated frames between two rotations, with a t slider.
+
+    Draws the end frames thin, the trail of ``n_trail`` interpolated frames
+    (small, with the first method) and the frame at the slider's ``t`` for
+    every method, side by side along y so they can be compared.
+
+    Parameters
+    ----------
+    q0, q1 : array_like, shape (4,)
+        Unit quaternions ``(w, x, y, z)``.
+    methods : sequence of str
+        Names of functions in :mod:`animlib.quaternion` with the signature
+        ``f(p, q, t, shortest=...)`` (``"slerp"``, ``"nlerp"``).
+    shortest : bool
+        Passed to the interpolation (the double cover: q and -q).
+
+    Returns
+    -------
+    SliderView
+        Its label shows the angle from ``q0`` at ``t`` for each method.
+    """
+    import ipywidgets as widgets
+
+    from . import quaternion as quat
+
+    q0 = as_float_array(q0, "q0", trailing=(4,))
+    q1 = as_float_array(q1, "q1", trailing=(4,))
+    fns = {}
+    for m in methods:
+        fn = getattr(quat, m, None)
+        if fn is None:
+            raise ValueError(f"methods: {m!r} is not a function of animlib.quaternion")
+        fns[m] = fn
+    offsets = (np.arange(len(fns)) - (len(fns) - 1) / 2) * 2.6
+    p = make_plotter(window_size, interactive=_interactive(jupyter_backend))
+    ts = np.linspace(0.0, 1.0, n_trail)
+    for k, (m, fn) in enumerate(fns.items()):
+        origin = np.array([0.0, offsets[k], 0.0])
+        ends = np.stack([q0, q1])
+        frames(ends, np.tile(origin, (2, 1)), plotter=p, scale=1.0, line_width=1.5,
+               name=f"ends_{m}")
+        trail = fn(q0, q1, ts, shortest=shortest)
+        tips = origin + quat.rotate(trail, np.array([1.0, 0.0, 0.0])) * 1.0
+        p.add_mesh(pv.PolyData(tips), color="black", point_size=5,
+                   render_points_as_spheres=True, name=f"trail_{m}")
+        p.add_point_labels([origin + np.array([0.0, 0.0, -1.3])], [m], font_size=14,
+                           shape=None, text_color="black", show_points=False, name=f"label_{m}")
+    p.camera_position = [(6.0, 0.0, 2.5), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
+    if len(fns) > 1:
+        p.camera.zoom(0.9)
+
+    def update(p, t):
+        parts = []
+        for k, (m, fn) in enumerate(fns.items()):
+            q = fn(q0, q1, t, shortest=shortest)
+            frames(q[None], np.array([[0.0, offsets[k], 0.0]]), plotter=p, scale=1.2,
+                   line_width=5, name=f"now_{m}")
+            parts.append(f"{m}: {np.degrees(quat.angle_between(q0, q)):.1f}°")
+        return f"t = {t:.2f} — angle from q0: " + ", ".join(parts)
+
+    sliders = {"t": widgets.FloatSlider(value=0.5, min=0.0, max=1.0, step=0.05,
+                                        description="t", continuous_update=False)}
+    return SliderView(p, update, sliders, jupyter_backend=jupyter_backend)

@@ -1,0 +1,291 @@
+"""Tests of the lessons' figure helpers: animlib.plot (matplotlib) and animlib.view (pyvista)."""
+from __future__ import annotations
+
+import io
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+
+from animlib import plot, view
+from animlib import quaternion as quat
+
+SIZE = (200, 150)
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    plt.close("all")
+
+
+def _diff(a, b) -> float:
+    return float(np.abs(a.astype(int) - b.astype(int)).mean())
+
+
+# --------------------------------------------------------------------------
+# view: backend choice
+# --------------------------------------------------------------------------
+
+@pytest.fixture
+def clean_env(monkeypatch):
+    for k in ("ANIMLIB_VIEW_BACKEND", "ANIMLIB_HEADLESS", "CI", "PYVISTA_OFF_SCREEN",
+              "JPY_SESSION_NAME"):
+        monkeypatch.delenv(k, raising=False)
+    return monkeypatch
+
+
+def test_backend_static_outside_a_jupyter_server(clean_env):
+    assert view.backend() == "static"
+
+
+def test_backend_trame_in_a_live_jupyter_session(clean_env):
+    pytest.importorskip("trame_vtk")
+    clean_env.setenv("JPY_SESSION_NAME", "/notebooks/01.ipynb")
+    assert view.backend() == "trame"
+
+
+@pytest.mark.parametrize("flag", ["ANIMLIB_HEADLESS", "CI", "PYVISTA_OFF_SCREEN"])
+def test_backend_headless_flags_force_static(clean_env, flag):
+    clean_env.setenv("JPY_SESSION_NAME", "/notebooks/01.ipynb")
+    clean_env.setenv(flag, "true")
+    assert view.backend() == "static"
+    clean_env.setenv(flag, "0")           # a false value does not count
+    pytest.importorskip("trame_vtk")
+    assert view.backend() == "trame"
+
+
+def test_backend_explicit_override(clean_env):
+    clean_env.setenv("CI", "1")
+    clean_env.setenv("ANIMLIB_VIEW_BACKEND", "trame")
+    assert view.backend() == "trame"
+    clean_env.setenv("ANIMLIB_VIEW_BACKEND", "static")
+    clean_env.setenv("JPY_SESSION_NAME", "x")
+    assert view.backend() == "static"
+
+
+# --------------------------------------------------------------------------
+# view: rotations
+# --------------------------------------------------------------------------
+
+def test_as_matrix_accepts_quaternions_and_matrices():
+    q = quat.from_axis_angle([0.0, 0.0, 1.0], np.pi / 2)
+    m = view.as_matrix(q)
+    assert np.allclose(m @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    assert np.allclose(view.as_matrix(m), m)
+    batch = view.as_matrix(quat.random(5, 0))
+    assert batch.shape == (5, 3, 3)
+    with pytest.raises(ValueError, match="rotation: expected a quaternion"):
+        view.as_matrix(np.ones(5))
+    with pytest.raises(ValueError, match="rotation"):
+        view.as_matrix([1.0, np.nan, 0.0, 0.0])
+
+
+def test_frames_mesh_tips_are_the_rotated_axes():
+    rng = np.random.default_rng(3)
+    qs = quat.random(4, rng)
+    pos = rng.normal(size=(4, 3))
+    mesh = view.frames_mesh(qs, pos, scale=0.5)
+    assert mesh.n_cells == 12 and mesh.n_points == 4 + 12
+    lines = mesh.lines.reshape(-1, 3)
+    assert (lines[:, 0] == 2).all()
+    start, end = mesh.points[lines[:, 1]], mesh.points[lines[:, 2]]
+    expected_dirs = np.swapaxes(quat.to_matrix(qs), -1, -2).reshape(-1, 3)  # columns of R
+    assert np.allclose(start, np.repeat(pos, 3, axis=0), atol=1e-6)
+    assert np.allclose((end - start) / 0.5, expected_dirs, atol=1e-6)
+    assert np.array_equal(mesh.cell_data["rgb"][:3], view.AXIS_COLORS)
+    assert np.array_equal(mesh.cell_data["frame"], np.repeat(np.arange(4), 3))
+    # the same frames from matrices
+    mesh2 = view.frames_mesh(quat.to_matrix(qs), pos, scale=0.5)
+    assert np.allclose(mesh2.points, mesh.points)
+
+
+def test_frames_mesh_bad_input():
+    with pytest.raises(ValueError, match="positions: expected 2 positions, got 3"):
+        view.frames_mesh(quat.random(2, 0), np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="rotations"):
+        view.frames_mesh(np.zeros((2, 3)))
+
+
+def test_airplane_is_coloured_and_asymmetric():
+    m = view.airplane()
+    assert m.n_cells > 0 and m.cell_data["rgb"].shape == (m.n_cells, 3)
+    lo, hi = np.array(m.bounds).reshape(3, 2).T
+    assert hi[0] > 0.9 and lo[0] < -0.9          # nose and tail along x
+    assert hi[2] > 0.5 and lo[2] > -0.2           # the fin points up only
+
+
+def test_rotated_object_screenshot_changes_with_the_angle():
+    p = view.rotated_object(quat.identity(), axis=[0, 0, 1], window_size=SIZE)
+    try:
+        rest = view.screenshot(p)
+        assert rest.shape == (SIZE[1], SIZE[0], 3) and rest.dtype == np.uint8
+        assert rest.std() > 5                                   # not blank
+        q = quat.from_axis_angle([0, 0, 1], np.pi / 2)
+        view.set_rotation(p, q)
+        turned = view.screenshot(p)
+        assert _diff(rest, turned) > 1.0
+        view.set_rotation(p, -q)                                # q and -q: the same picture
+        assert _diff(turned, view.screenshot(p)) < 1e-9
+        view.set_rotation(p, quat.to_matrix(q))                 # a matrix works too
+        assert _diff(turned, view.screenshot(p)) < 1e-9
+        assert np.allclose(p.actors["object"].user_matrix[:3, :3], quat.to_matrix(q))
+        with pytest.raises(ValueError, match="expected one rotation"):
+            view.set_rotation(p, quat.random(2, 0))
+        with pytest.raises(ValueError, match="axis: the rotation axis must not be the zero"):
+            view.set_axis(p, [0.0, 0.0, 0.0])
+    finally:
+        p.close()
+
+
+def test_to_png_round_trip():
+    from PIL import Image
+
+    img = np.random.default_rng(0).integers(0, 255, size=(7, 9, 3), dtype=np.uint8)
+    back = np.asarray(Image.open(io.BytesIO(view.to_png(img))))
+    assert np.array_equal(back, img)
+
+
+def test_show_outside_ipython_returns_a_picture():
+    p = view.frames(quat.random(3, 1), window_size=SIZE)
+    try:
+        img = view.show(p)
+        assert img.shape == (SIZE[1], SIZE[0], 3) and img.std() > 1
+    finally:
+        p.close()
+
+
+# --------------------------------------------------------------------------
+# view: sliders
+# --------------------------------------------------------------------------
+
+def test_slider_view_updates_picture_and_label():
+    import ipywidgets as widgets
+
+    calls = []
+    p = view.rotated_object(window_size=SIZE)
+
+    def update(p, degrees):
+        calls.append(degrees)
+        view.set_rotation(p, quat.from_axis_angle([0, 0, 1], np.radians(degrees)))
+        return f"{degrees:.0f} degrees"
+
+    sv = view.SliderView(p, update, {"degrees": widgets.FloatSlider(value=0, min=-180, max=180)},
+                         jupyter_backend="static")
+    assert sv.backend == "static" and calls == [0]
+    first = sv.image.copy()
+    png_before = sv.widget.children[-1].value
+    # a person moving the slider: the widget's value changes, the observer fires
+    sv.sliders["degrees"].value = 90
+    assert calls[-1] == 90 and sv.label.value == "90 degrees"
+    assert _diff(first, sv.image) > 1.0
+    assert sv.widget.children[-1].value != png_before            # the Image widget changed
+    again = sv.set(degrees=0)
+    assert _diff(first, again) < 1e-9 and sv.values == {"degrees": 0}
+    with pytest.raises(ValueError, match="unknown slider 'angle'"):
+        sv.set(angle=3)
+    bundle = sv._repr_mimebundle_()
+    assert "application/vnd.jupyter.widget-view+json" in bundle
+    assert bundle["image/png"][:8] == b"\x89PNG\r\n\x1a\n"
+    p.close()
+
+
+def test_rotation_explorer_sliders_and_zero_axis():
+    ex = view.rotation_explorer(axis=(0, 0, 1), angle=0.0, window_size=SIZE,
+                                jupyter_backend="static")
+    try:
+        a = ex.set(degrees=0)
+        b = ex.set(degrees=120)
+        assert _diff(a, b) > 1.0
+        q = quat.from_axis_angle([0, 0, 1], np.radians(120))
+        assert f"{q[0]:.3f}" in ex.label.value
+        assert np.allclose(ex.plotter.actors["object"].user_matrix[:3, :3], quat.to_matrix(q))
+        ex.set(x=0, y=0, z=0)                    # zero axis: reported, nothing breaks
+        assert "zero vector" in ex.label.value
+    finally:
+        ex.plotter.close()
+
+
+def test_interpolation_explorer_label_and_picture():
+    q0 = quat.identity()
+    q1 = quat.from_axis_angle([1.0, 0.0, 0.0], np.radians(100))
+    ex = view.interpolation_explorer(q0, q1, window_size=SIZE, jupyter_backend="static")
+    try:
+        a = ex.set(t=0.0)
+        b = ex.set(t=0.8)
+        assert _diff(a, b) > 0.2
+        assert "slerp: 80.0°" in ex.label.value                     # constant speed: 0.8·100°
+        assert "now_slerp" in ex.plotter.actors and "now_nlerp" in ex.plotter.actors
+    finally:
+        ex.plotter.close()
+    with pytest.raises(ValueError, match="methods: 'squad' is not a function"):
+        view.interpolation_explorer(q0, q1, methods=("squad",), jupyter_backend="static")
+
+
+# --------------------------------------------------------------------------
+# plot
+# --------------------------------------------------------------------------
+
+def test_frames_2d_draws_the_columns():
+    phi = np.radians([0.0, 30.0, 90.0])
+    c, s = np.cos(phi), np.sin(phi)
+    m = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+    fig = plot.frames_2d(m, labels=["a", "b", "c"])
+    ax = fig.axes[0]
+    qx, qy = ax.collections[:2]
+    assert np.allclose(qx.U, c) and np.allclose(qx.V, s)         # x axis: first column
+    assert np.allclose(qy.U, -s) and np.allclose(qy.V, c)        # y axis: second column
+    assert [t.get_text() for t in ax.texts] == ["a", "b", "c"]
+    with pytest.raises(ValueError, match="origins: expected 3 origins, got 1"):
+        plot.frames_2d(m, origins=[[0.0, 0.0]])
+    with pytest.raises(ValueError, match="labels: expected 3 labels, got 2"):
+        plot.frames_2d(m, labels=["a", "b"])
+    with pytest.raises(ValueError, match=r"matrices: expected shape \(\.\.\., 2, 2\)"):
+        plot.frames_2d(np.eye(3))
+
+
+def test_orthonormality_drift_lines_and_zero_floor():
+    steps = np.arange(1, 6)
+    fig = plot.orthonormality_drift(steps, {"plain": np.array([0, 1e-8, 1e-7, 1e-6, 1e-5]),
+                                            "fixed": np.zeros(5)})
+    ax = fig.axes[0]
+    assert ax.get_yscale() == "log"
+    plain, fixed = ax.get_lines()
+    assert np.allclose(plain.get_ydata()[1:], [1e-8, 1e-7, 1e-6, 1e-5])
+    assert np.allclose(fixed.get_ydata(), np.finfo(float).eps)
+    with pytest.raises(ValueError, match=r"errors\['x'\]: expected shape \(5,\)"):
+        plot.orthonormality_drift(steps, {"x": np.zeros(4)})
+
+
+def test_timings_bars_in_the_requested_unit():
+    fig = plot.timings({"a": 0.002, "b": 0.0005}, unit="ms")
+    widths = [r.get_width() for r in fig.axes[0].patches]
+    assert np.allclose(widths, [2.0, 0.5])
+    with pytest.raises(ValueError, match="unit: expected one of"):
+        plot.timings({"a": 1.0}, unit="min")
+
+
+def test_matrix_interpolation_error_panels():
+    t = np.linspace(0, 1, 11)
+    fig = plot.matrix_interpolation_error(t, 1 - t * (1 - t), t * (1 - t))
+    a0, a1 = fig.axes
+    assert np.allclose(a0.get_lines()[0].get_ydata(), 1 - t * (1 - t))
+    assert np.allclose(a1.get_lines()[0].get_ydata(), t * (1 - t))
+    with pytest.raises(ValueError, match="det: expected shape"):
+        plot.matrix_interpolation_error(t, t[:-1], t)
+
+
+def test_angle_vs_t_degrees_and_speed():
+    t = np.linspace(0, 1, 21)
+    fig = plot.angle_vs_t(t, {"linear": t * np.pi / 2, "square": (t ** 2) * np.pi / 2},
+                          marker_t=0.5)
+    a0, a1 = fig.axes
+    lin = a0.get_lines()[0]
+    assert np.allclose(lin.get_ydata(), t * 90.0)                # radians in, degrees shown
+    speed_lin, speed_sq = a1.get_lines()[:2]
+    assert np.allclose(speed_lin.get_ydata(), 90.0)              # constant speed is flat
+    assert np.allclose(speed_sq.get_ydata(), 180.0 * speed_sq.get_xdata())
+    one = plot.angle_vs_t(t, {"x": t}, speed=False, ylabel="turned [°]")
+    assert len(one.axes) == 1 and one.axes[0].get_ylabel() == "turned [°]"
+    with pytest.raises(ValueError, match=r"angles\['x'\]: expected shape"):
+        plot.angle_vs_t(t, {"x": t[:3]})

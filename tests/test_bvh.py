@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from animlib import mocap
 from animlib.io import bvh
 from animlib.skeleton import Pose, Skeleton
 
@@ -212,3 +213,67 @@ def test_cmu_round_trip(assets, tmp_path):
     np.testing.assert_allclose(m2.data, m.data, atol=0.5e-4)
     np.testing.assert_allclose(m2.world_positions(), m.world_positions(), atol=1e-3)
     assert m2.end_sites.keys() == m.end_sites.keys()
+
+
+# ---------------------------------------------------------------- motion-capture clean-up
+
+def _noisy_walk(rng, noise=0.02):
+    from animlib import models
+    from animlib import quaternion as quat
+
+    sk = models.humanoid()
+    clip = models.walk()
+    t = np.arange(0, 2.2, 1 / 60)
+    pose = clip.sample(t, sk)
+    jitter = quat.from_rotation_vector(rng.normal(0, noise, pose.rotation.shape[:-1] + (3,)))
+    q = quat.mul(pose.rotation, jitter)
+    return sk, t, pose, pose.replace(rotation=q)
+
+
+def test_make_continuous_removes_sign_flips():
+    rng = np.random.default_rng(1)
+    _, _, pose, _ = _noisy_walk(rng)
+    signs = np.where(rng.random(pose.rotation.shape[:-1] + (1,)) < 0.3, -1, 1)
+    flipped = pose.replace(rotation=pose.rotation * signs)
+    fixed = mocap.make_continuous(flipped).rotation
+    assert np.all(np.sum(fixed[1:] * fixed[:-1], axis=-1) >= 0)
+    np.testing.assert_allclose(np.abs(np.sum(fixed * pose.rotation, axis=-1)), 1, atol=1e-12)
+
+
+def test_smoothing_reduces_jitter():
+    rng = np.random.default_rng(2)
+    _, _, clean, noisy = _noisy_walk(rng)
+
+    def err(p):
+        d = np.abs(np.sum(p.rotation * clean.rotation, axis=-1))
+        return np.mean(2 * np.arccos(np.clip(d, 0, 1)))
+
+    smoothed = mocap.smooth(noisy, sigma=2.0)
+    assert err(smoothed) < 0.5 * err(noisy)
+    np.testing.assert_allclose(np.linalg.norm(smoothed.rotation, axis=-1), 1, atol=1e-12)
+    with pytest.raises(ValueError, match="sigma"):
+        mocap.smooth(noisy, sigma=-1)
+
+
+def test_gaussian_filter_keeps_constants_and_wraps():
+    x = np.full((20, 3), 2.5)
+    np.testing.assert_allclose(mocap.gaussian_filter(x, 3.0), x)
+    s = np.sin(np.linspace(0, 2 * np.pi, 40, endpoint=False))
+    w = mocap.gaussian_filter(s, 2.0, mode="wrap")
+    shifted = mocap.gaussian_filter(np.roll(s, 7), 2.0, mode="wrap")
+    np.testing.assert_allclose(w, np.roll(shifted, -7), atol=1e-12)
+
+
+def test_tpose_detection_and_resampling_on_cmu(assets):
+    m = bvh.load(assets / "bvh" / "02_01.bvh")
+    assert mocap.tpose_frames(m) == 1
+    clean = mocap.drop_tpose(m)
+    assert clean.n_frames == m.n_frames - 1
+    assert mocap.tpose_frames(clean) == 0
+    fps = 1 / (4 * clean.frame_time)  # the file's 0.0083333 s is not exactly 1/120
+    r = mocap.resample(clean, fps)
+    assert isinstance(r, bvh.Motion) and abs(r.fps - fps) < 1e-9
+    assert r.n_frames == int(np.floor(clean.duration * fps + 1e-9)) + 1
+    # every 4th frame of the 120 fps take is a frame of the 30 fps one
+    np.testing.assert_allclose(r.world_positions(), clean.world_positions()[::4][: r.n_frames],
+                               atol=1e-6)

@@ -64,6 +64,11 @@ import numpy as np
 from animlib import quaternion as quat
 from animlib._validate import as_float_array
 
+try:  # the sparse weight-matrix product is 4-5x faster than a numpy gather loop
+    from scipy import sparse as _sparse
+except ImportError:  # pragma: no cover - scipy is optional
+    _sparse = None
+
 __all__ = [
     "WEIGHT_TOLERANCE",
     "SkinnedMesh",
@@ -205,26 +210,24 @@ def validate_weights(joints, weights, n_joints: int | None = None, *,
             raise ValueError(
                 f"joints: vertex {bad[0]} influence {bad[1]} is not an integer ({jf[tuple(bad)]!r})"
             )
-    j = j.astype(np.int64)
-    neg = w < -tol
-    if neg.any():
-        v, k = np.argwhere(neg)[0]
+    j = j.astype(np.int64, copy=False)
+    # fast whole-array tests first; locate the offending vertex only on failure
+    if w.size and w.min() < -tol:
+        v, k = np.argwhere(w < -tol)[0]
         raise ValueError(
             f"weights: vertex {v} has a negative weight {w[v, k]:.6g} (influence {k}); "
             "weights must be convex"
         )
     s = w.sum(axis=1)
-    off = np.abs(s - 1.0) > tol
-    if off.any():
-        v = int(np.flatnonzero(off)[0])
+    if s.size and np.abs(s - 1.0).max() > tol:
+        v = int(np.flatnonzero(np.abs(s - 1.0) > tol)[0])
         raise ValueError(
             f"weights: vertex {v} weights sum to {s[v]:.9g}, not 1 (tolerance {tol:g}); "
             "use normalize_weights"
         )
-    if n_joints is not None:
-        bad = (j < 0) | (j >= n_joints)
+    if n_joints is not None and j.size and (j.min() < 0 or j.max() >= n_joints):
         # an unused influence (weight 0) may carry any index, e.g. glTF's padding 0
-        bad &= w != 0.0
+        bad = ((j < 0) | (j >= n_joints)) & (w != 0.0)
         if bad.any():
             v, k = np.argwhere(bad)[0]
             raise ValueError(
@@ -309,8 +312,8 @@ def _inputs(vertices, joints, weights, palette_, normals):
     j, w = validate_weights(joints, weights, p.shape[0])
     if j.shape[0] != v.shape[0]:
         raise ValueError(f"weights: {j.shape[0]} rows but vertices has {v.shape[0]}")
-    # unused influences may carry any index; point them at joint 0
-    j = np.where(w != 0.0, j, 0)
+    if j.size and (j.min() < 0 or j.max() >= p.shape[0]):
+        j = np.where(w != 0.0, j, 0)       # unused influences may carry any index
     n = None
     if normals is not None:
         n = as_float_array(normals, "normals", trailing=(3,))
@@ -321,16 +324,26 @@ def _inputs(vertices, joints, weights, palette_, normals):
 
 def _apply_affine(m, v):
     """``m[:, :3, :3] v + m[:, :3, 3]`` for per-vertex ``m`` (V, 3, 4)."""
-    return (m[:, :, 0] * v[:, 0:1] + m[:, :, 1] * v[:, 1:2]
-            + m[:, :, 2] * v[:, 2:3] + m[:, :, 3])
+    return np.einsum("vij,vj->vi", m[:, :, :3], v) + m[:, :, 3]
 
 
 def _normal_transform(m, n):
     """Apply the cofactor (``det · inverse transpose``) of ``m[:, :3, :3]`` and renormalise."""
     a0, a1, a2 = m[:, :, 0], m[:, :, 1], m[:, :, 2]
-    out = (np.cross(a1, a2) * n[:, 0:1] + np.cross(a2, a0) * n[:, 1:2]
-           + np.cross(a0, a1) * n[:, 2:3])
+    out = (_cross(a1, a2) * n[:, 0:1] + _cross(a2, a0) * n[:, 1:2]
+           + _cross(a0, a1) * n[:, 2:3])
     return _unit(out)
+
+
+def _cross(a, b):
+    """Row-wise cross product of ``(V, 3)`` arrays (``np.cross`` copies its inputs)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.subtract(a1 * b2, a2 * b1, out=out[:, 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[:, 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[:, 2])
+    return out
 
 
 def _unit(x):
@@ -386,12 +399,28 @@ def lbs_matrices(joints, weights, palette) -> np.ndarray:
     return _blend_matrices(j, w, p[:, :3, :])
 
 
+def _weighted_rows(j, w, table):
+    """``out[v] = Σ_k w[v, k] table[j[v, k]]`` for a small per-joint table ``(J, C)``.
+
+    This is the product of the sparse ``(V, J)`` weight matrix with the table;
+    with scipy it runs as one CSR product, otherwise as a loop over the K
+    influence columns (vectorised over vertices).
+    """
+    table = np.ascontiguousarray(table, dtype=np.float64)
+    nv, kk = j.shape
+    if _sparse is not None:
+        wm = _sparse.csr_matrix((w.ravel(), j.ravel(), np.arange(0, nv * kk + 1, kk)),
+                                shape=(nv, table.shape[0]))
+        return np.asarray(wm @ table)
+    out = w[:, 0, None] * table[j[:, 0]]
+    for k in range(1, kk):
+        out += w[:, k, None] * table[j[:, k]]
+    return out
+
+
 def _blend_matrices(j, w, p34):
-    # a loop over the K (≤ 8 or so) influence columns, vectorised over vertices
-    m = w[:, 0, None, None] * p34[j[:, 0]]
-    for k in range(1, j.shape[1]):
-        m += w[:, k, None, None] * p34[j[:, k]]
-    return m
+    """Per-vertex blended 3×4 matrices ``Σ_k w_k p34[j_k]``, shape ``(V, 3, 4)``."""
+    return _weighted_rows(j, w, np.reshape(p34, (-1, 12))).reshape(-1, 3, 4)
 
 
 def lbs(vertices, joints, weights, palette, normals=None):
@@ -454,24 +483,26 @@ def _prephase(v, n, j, w, stretch):
     return vs, ns
 
 
-def _hemisphere_signs(qj, w, shortest):
+def _hemisphere_signs(qtab, j, w, shortest):
     """±1 per influence so every quaternion lies in the pivot's hemisphere.
 
-    The pivot is the vertex's largest-weight influence, so the result does not
-    depend on the sign of any joint's quaternion.
+    ``qtab`` holds the joints' quaternions ``(J, 4)``. The pivot is the vertex's
+    largest-weight influence, so the result does not depend on the sign of any
+    joint's quaternion. The signs come from the ``J × J`` table of pairwise dot
+    products, gathered per vertex.
     """
     if not shortest:
         return np.ones(w.shape)
-    piv = np.take_along_axis(qj, np.argmax(w, axis=1)[:, None, None], axis=1)
-    d = np.einsum("vki,vki->vk", qj, piv)
-    return np.where(d < 0.0, -1.0, 1.0)
+    table = np.where(qtab @ qtab.T < 0.0, -1.0, 1.0)
+    piv = np.take_along_axis(j, np.argmax(w, axis=1)[:, None], axis=1)   # (V, 1)
+    return table[j, piv]
 
 
 def _rotate_by_unit(r, x):
     """Rotate ``x`` (V,3) by unit quaternions ``r`` (V,4): ``x + 2c×(c×x + w x)``."""
     w = r[:, 0:1]
     c = r[:, 1:]
-    return x + 2.0 * np.cross(c, np.cross(c, x) + w * x)
+    return x + 2.0 * _cross(c, _cross(c, x) + w * x)
 
 
 def dqs(vertices, joints, weights, palette, normals=None, *, shortest: bool = True):
@@ -515,10 +546,9 @@ def dqs(vertices, joints, weights, palette, normals=None, *, shortest: bool = Tr
         v, n = _prephase(v, n, j, w, stretch)
         qr = quat.from_matrix(rmat)                                  # (J, 4)
         qd = 0.5 * quat.mul(np.concatenate([np.zeros((len(t), 1)), t], axis=1), qr)
-    g_r = qr[j]                                                  # (V, K, 4)
-    ws = w * _hemisphere_signs(g_r, w, shortest)
-    b0 = np.einsum("vk,vki->vi", ws, g_r)
-    be = np.einsum("vk,vki->vi", ws, qd[j])
+    ws = w * _hemisphere_signs(qr, j, w, shortest)
+    b = _weighted_rows(j, ws, np.concatenate([qr, qd], axis=1))  # (V, 8)
+    b0, be = b[:, :4], b[:, 4:]
     nb = np.linalg.norm(b0, axis=1, keepdims=True)
     if np.any(nb < 1e-12):
         bad = int(np.flatnonzero(nb[:, 0] < 1e-12)[0])
@@ -529,7 +559,7 @@ def dqs(vertices, joints, weights, palette, normals=None, *, shortest: bool = Tr
     # v' = v + 2 c0×(c0×v + a0 v) + 2 (a0 ce − ae c0 + c0×ce)   (Kavan et al. 2008, Alg. 1)
     a0, c0 = b0[:, 0:1], b0[:, 1:]
     ae, ce = be[:, 0:1], be[:, 1:]
-    vo = _rotate_by_unit(b0, v) + 2.0 * (a0 * ce - ae * c0 + np.cross(c0, ce))
+    vo = _rotate_by_unit(b0, v) + 2.0 * (a0 * ce - ae * c0 + _cross(c0, ce))
     return _result(vo, None if n is None else _rotate_by_unit(b0, n))
 
 
@@ -563,8 +593,8 @@ def _se3_log(rmat, t):
     # V⁻¹ = I - ½[ω]× + γ [ω]×²,  γ = (1 - A/(2B)) / θ²  (series 1/12 near 0)
     gamma = np.where(small, 1.0 / 12.0 + theta**2 / 720.0,
                      (1.0 - a / (2.0 * np.where(small, 1.0, b))) / th**2)
-    wxt = np.cross(omega, t)
-    u = t - 0.5 * wxt + gamma[:, None] * np.cross(omega, wxt)
+    wxt = _cross(omega, t)
+    u = t - 0.5 * wxt + gamma[:, None] * _cross(omega, wxt)
     return omega, u
 
 
@@ -586,17 +616,17 @@ def log_matrix(vertices, joints, weights, palette, normals=None):
     rmat, t, stretch = _split_rigid(p)
     v, n = _prephase(v, n, j, w, stretch)
     omega, u = _se3_log(rmat, t)
-    om = np.einsum("vk,vki->vi", w, omega[j])
-    uu = np.einsum("vk,vki->vi", w, u[j])
+    ou = _weighted_rows(j, w, np.concatenate([omega, u], axis=1))
+    om, uu = ou[:, :3], ou[:, 3:]
     theta = np.linalg.norm(om, axis=1)
     a, b, c = _coeffs(theta)
 
     def rot(x):  # Rodrigues with ω unnormalised: x + A ω×x + B ω×(ω×x)
-        wx = np.cross(om, x)
-        return x + a[:, None] * wx + b[:, None] * np.cross(om, wx)
+        wx = _cross(om, x)
+        return x + a[:, None] * wx + b[:, None] * _cross(om, wx)
 
-    wu = np.cross(om, uu)
-    tv = uu + b[:, None] * wu + c[:, None] * np.cross(om, wu)
+    wu = _cross(om, uu)
+    tv = uu + b[:, None] * wu + c[:, None] * _cross(om, wu)
     vo = rot(v) + tv
     return _result(vo, None if n is None else _unit(rot(n)))
 
@@ -619,8 +649,12 @@ def spherical(vertices, joints, weights, palette, normals=None, *, shortest: boo
     v, j, w, p, n = _inputs(vertices, joints, weights, palette, normals)
     rmat, t, stretch = _split_rigid(p)
     v, n = _prephase(v, n, j, w, stretch)
-    used = np.where(w > 0.0, j, -1)
-    sets, inverse = np.unique(np.sort(used, axis=1), axis=0, return_inverse=True)
+    used = np.sort(np.where(w > 0.0, j, -1), axis=1)
+    # one integer key per influence set, so np.unique runs on a flat array
+    base = p.shape[0] + 1
+    keys = (used + 1) @ (base ** np.arange(used.shape[1], dtype=np.int64))
+    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    sets = used[first]
     inverse = inverse.reshape(-1)
     kk = sets.shape[1]
     ia, ib = np.triu_indices(kk, 1)
@@ -638,16 +672,18 @@ def spherical(vertices, joints, weights, palette, normals=None, *, shortest: boo
     else:
         centres = np.zeros((len(sets), 3))
     rc = centres[inverse]                                              # (V, 3)
-    qj = quat.from_matrix(rmat)[j]                                     # (V, K, 4)
-    ws = w * _hemisphere_signs(qj, w, shortest)
-    qb = np.einsum("vk,vki->vi", ws, qj)
+    qtab = quat.from_matrix(rmat)                                      # (J, 4)
+    ws = w * _hemisphere_signs(qtab, j, w, shortest)
+    qb = _weighted_rows(j, ws, qtab)
     nq = np.linalg.norm(qb, axis=1, keepdims=True)
     if np.any(nq < 1e-12):
         bad = int(np.flatnonzero(nq[:, 0] < 1e-12)[0])
         raise ValueError(f"weights: the quaternion blend of vertex {bad} vanishes "
                          "(opposite influences with shortest=False)")
     qb = qb / nq
-    moved_c = np.einsum("vk,vkij,vj->vi", w, rmat[j], rc) + np.einsum("vk,vki->vi", w, t[j])
+    # the centre moves by the linear blend of the joints' transforms
+    moved_c = _apply_affine(_blend_matrices(j, w, p[:, :3, :] if stretch is None else
+                                            np.concatenate([rmat, t[:, :, None]], axis=2)), rc)
     vo = _rotate_by_unit(qb, v - rc) + moved_c
     return _result(vo, None if n is None else _rotate_by_unit(qb, n))
 

@@ -1,0 +1,181 @@
+"""Skinning benchmark: animlib against libigl, measured in the same run.
+
+Case: 100 000 vertices × 4 influences × 20 joints, a random rigid palette.
+
+- LBS: ``animlib.skinning.lbs`` against libigl's ``lbs_matrix`` product ``M @ T``
+  (``M`` built once outside the timing, as libigl intends).
+- DQS: ``animlib.skinning.dqs`` against libigl's C++ ``igl.dqs``. Only the
+  libigl 2.5.1 wheel has ``dqs``, and it needs numpy < 2, so it runs in a separate
+  interpreter: set ``ANIMLIB_IGL251_PYTHON`` (default ``/tmp/igl251/bin/python``;
+  make it with ``python3 -m venv /tmp/igl251 && /tmp/igl251/bin/pip install
+  libigl==2.5.1 "numpy<2"``). Our DQS is timed again right after it, so the
+  ratio compares the two under the same machine load.
+- Twist slider: one update of a 20 000-vertex candy cylinder, skinned (DQS and
+  LBS) and rendered off-screen with pyvista (EGL), screenshot included.
+
+Targets (issue 6): LBS ≤ 1.5× libigl's product, DQS ≤ 2× libigl's ``dqs`` and
+≤ 2.5× our LBS, slider update < 50 ms. Times are the minimum of repeated runs.
+
+Run: ``.venv/bin/python benchmarks/bench_skinning.py``
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
+
+from animlib import models_mesh as models  # noqa: E402
+from animlib import quaternion as quat  # noqa: E402
+from animlib import skinning as sk  # noqa: E402
+
+V, K, J = 100_000, 4, 20
+REPEAT = 15
+
+
+def best(fn, repeat=REPEAT):
+    fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def case(seed=0):
+    rng = np.random.default_rng(seed)
+    verts = rng.normal(size=(V, 3))
+    joints = np.argsort(rng.random((V, J)), axis=1)[:, :K]
+    w = rng.random((V, K)) + 0.01
+    w /= w.sum(axis=1, keepdims=True)
+    # rotations below 90°: every pair of joint quaternions then has a positive dot
+    # product, so libigl's dqs (which blends without hemisphere alignment) and ours
+    # must agree to rounding; the timing does not depend on the angles
+    axes = rng.normal(size=(J, 3))
+    q = quat.from_axis_angle(axes / np.linalg.norm(axes, axis=1, keepdims=True),
+                             rng.uniform(0.0, 0.49 * np.pi, J))
+    t = rng.normal(size=(J, 3))
+    pal = np.tile(np.eye(4), (J, 1, 1))
+    pal[:, :3, :3] = quat.to_matrix(q)
+    pal[:, :3, 3] = t
+    return verts, joints, w, pal, q, t
+
+
+IGL251_SCRIPT = r"""
+import sys, json, time
+import numpy as np
+import igl
+d = np.load(sys.argv[1])
+v, w, q, t = d["v"], d["w"], d["q_xyzw"], d["t"]
+u = igl.dqs(v, w, q, t)
+ts = []
+for _ in range(int(sys.argv[3])):
+    t0 = time.perf_counter(); igl.dqs(v, w, q, t); ts.append(time.perf_counter() - t0)
+np.save(sys.argv[2], u)
+print(json.dumps({"time": min(ts), "numpy": np.__version__}))
+"""
+
+
+def bench_igl_dqs(verts, dense, q, t):
+    py = os.environ.get("ANIMLIB_IGL251_PYTHON", "/tmp/igl251/bin/python")
+    if not Path(py).exists():
+        return None, f"not measured: no libigl 2.5.1 interpreter at {py}"
+    with tempfile.TemporaryDirectory() as tmp:
+        data = Path(tmp) / "case.npz"
+        out = Path(tmp) / "u.npy"
+        np.savez(data, v=verts, w=dense, q_xyzw=quat.to_xyzw(q), t=t)
+        res = subprocess.run([py, "-c", IGL251_SCRIPT, str(data), str(out), str(REPEAT)],
+                             capture_output=True, text=True, timeout=600)
+        if res.returncode != 0:
+            return None, "not measured: " + res.stderr.strip().splitlines()[-1]
+        info = json.loads(res.stdout.strip().splitlines()[-1])
+        return (info["time"], np.load(out)), f"libigl 2.5.1 dqs (numpy {info['numpy']})"
+
+
+def bench_slider(n_target=20_000):
+    import pyvista as pv
+
+    rings = 401
+    segments = n_target // rings
+    mesh = models.candy_cylinder(2, rings=rings, segments=segments)
+    angles = np.linspace(0.0, np.pi, 12)
+    pals = models.twist_palette(mesh, angles)
+    poly = mesh.pyvista()
+    pl = pv.Plotter(off_screen=True, window_size=(480, 360))
+    pl.add_mesh(poly, color="tan", smooth_shading=True)
+    pl.render()
+    out = {}
+    for method in ("dqs", "lbs"):
+        times = []
+        for rep in range(2):
+            for pal in pals:
+                t0 = time.perf_counter()
+                poly.points = sk.skin(mesh, pal, method)
+                pl.render()
+                pl.screenshot(return_img=True)
+                if rep:
+                    times.append(time.perf_counter() - t0)
+        out[method] = (float(np.min(times)), float(np.median(times)))
+    pl.close()
+    return len(mesh.vertices), out
+
+
+def main():
+    verts, joints, w, pal, q, t = case()
+    print(f"skinning benchmark: {V} vertices x {K} influences x {J} joints, min of {REPEAT}")
+
+    t_lbs = best(lambda: sk.lbs(verts, joints, w, pal))
+    t_dqs = best(lambda: sk.dqs(verts, joints, w, pal))
+    t_log = best(lambda: sk.log_matrix(verts, joints, w, pal))
+    t_sph = best(lambda: sk.spherical(verts, joints, w, pal))
+    print(f"  animlib lbs        {t_lbs * 1e3:8.2f} ms")
+    print(f"  animlib dqs        {t_dqs * 1e3:8.2f} ms   ({t_dqs / t_lbs:.2f}x our lbs; "
+          "target <= 2.5x)")
+    print(f"  animlib log_matrix {t_log * 1e3:8.2f} ms   ({t_log / t_lbs:.2f}x our lbs)")
+    print(f"  animlib spherical  {t_sph * 1e3:8.2f} ms   ({t_sph / t_lbs:.2f}x our lbs)")
+
+    dense = sk.to_dense(joints, w, J)
+    try:
+        import igl
+
+        m = igl.lbs_matrix(verts, dense)
+        tt = np.ascontiguousarray(pal[:, :3, :].transpose(0, 2, 1).reshape(J * 4, 3))
+        err = np.abs(m @ tt - sk.lbs(verts, joints, w, pal)).max()
+        t_igl = best(lambda: m @ tt)
+        t_lbs2 = best(lambda: sk.lbs(verts, joints, w, pal))
+        print(f"  libigl lbs_matrix product {t_igl * 1e3:8.2f} ms  (max |diff| {err:.1e}); "
+              f"animlib lbs / libigl = {t_lbs2 / t_igl:.2f}  (target <= 1.5)")
+    except ImportError:
+        print("  libigl lbs_matrix: not measured (pip install libigl)")
+
+    res, label = bench_igl_dqs(verts, dense, q, pal[:, :3, 3])
+    if res is None:
+        print(f"  libigl dqs: {label}")
+    else:
+        t_igl_dqs, u = res
+        t_dqs2 = best(lambda: sk.dqs(verts, joints, w, pal))
+        err = np.abs(u - sk.dqs(verts, joints, w, pal)).max()
+        print(f"  {label} {t_igl_dqs * 1e3:8.2f} ms  (max |diff| {err:.1e}); "
+              f"animlib dqs / libigl dqs = {t_dqs2 / t_igl_dqs:.2f}  (target <= 2)")
+
+    try:
+        n, out = bench_slider()
+        for method, (tmin, tmed) in out.items():
+            print(f"  twist slider, {n} vertices, {method} + off-screen render + screenshot: "
+                  f"min {tmin * 1e3:.1f} ms, median {tmed * 1e3:.1f} ms  (target < 50 ms)")
+    except Exception as exc:  # noqa: BLE001 - report, do not hide
+        print(f"  twist slider: not measured ({type(exc).__name__}: {exc})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

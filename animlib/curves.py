@@ -180,12 +180,6 @@ class _PiecewiseCubic:
         self._c1 = np.stack([3 * c[:, 0], 2 * c[:, 1], c[:, 2]], axis=1)  # (S, 3, D)
         self._c2 = np.stack([6 * c[:, 0], 2 * c[:, 1]], axis=1)            # (S, 2, D)
         self._cT = [np.ascontiguousarray(x.transpose(1, 2, 0)) for x in (c, self._c1, self._c2)]
-        # |dQ/dt|² as a quartic in u per segment (for fast arc length)
-        A, B, C = self._c1[:, 0], self._c1[:, 1], self._c1[:, 2]
-        dot = lambda x, y: np.einsum("sd,sd->s", x, y)  # noqa: E731
-        self._speed2 = np.stack(
-            [dot(A, A), 2 * dot(A, B), dot(B, B) + 2 * dot(A, C), 2 * dot(B, C), dot(C, C)],
-            axis=1) * (self._inv_h ** 2)[:, None]                            # (S, 5)
 
     @property
     def grid(self) -> np.ndarray:
@@ -519,6 +513,7 @@ class KochanekBartels(_PiecewiseCubic):
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
 _MAX_LEVELS = 40
+_MAX_PIECES = 100_000
 _MAX_NEWTON = 60
 
 
@@ -571,9 +566,13 @@ class ArcLengthCurve:
         if self._fast:
             c = self.curve
             u = (t - c._grid[seg]) * c._inv_h[seg]
-            p = c._speed2[seg]
-            v2 = (((p[..., 0] * u + p[..., 1]) * u + p[..., 2]) * u + p[..., 3]) * u + p[..., 4]
-            return np.sqrt(np.maximum(v2, 0.0))
+            # the norm of the derivative vector, not a quartic for |Q'|² expanded in
+            # powers of u: near a zero of the speed (a cusp) the expanded form
+            # cancels to noise, which no refinement can integrate away
+            k = np.take(c._cT[1], np.ravel(seg), axis=2)              # (3, D, N)
+            uf = np.ravel(u)
+            d = (k[0] * uf + k[1]) * uf + k[2]
+            return np.sqrt(np.einsum("dn,dn->n", d, d)).reshape(np.shape(u)) * c._inv_h[seg]
         else:
             d = np.asarray(self.curve.evaluate(t, 1), dtype=np.float64)
             if d.ndim == np.ndim(t):
@@ -607,8 +606,8 @@ class ArcLengthCurve:
             mid = 0.5 * (a + b)
             v1, v2 = self._gl(a, mid, seg), self._gl(mid, b, seg)
             ok = np.abs(v1 + v2 - val) <= budget * (b - a) / span
-            if level == _MAX_LEVELS:
-                ok[:] = True
+            if level == _MAX_LEVELS or a.size > _MAX_PIECES:
+                ok[:] = True            # a safeguard; never reached on cubic segments
             for lo, hi, vv in ((a, mid, v1), (mid, b, v2)):
                 out_a.append(lo[ok])
                 out_b.append(hi[ok])

@@ -397,6 +397,18 @@ def test_cusp_is_handled_to_the_same_accuracy():
     assert np.all(np.isfinite(arc.evaluate(s, 1))) and np.all(np.isfinite(arc.evaluate(s, 2)))
 
 
+def test_reversal_on_a_line_keeps_the_table_small():
+    # collinear keys with uneven spacing: the uniform curve runs back on itself, the
+    # speed is zero at u = 1/6 (not a dyadic point) and at u = 1/2 of the first segment
+    c = curves.CatmullRom([[0.0, 0.0], [0.3, 0.1], [3.0, 1.0], [3.2, 1.4], [1.0, 3.0]])
+    np.testing.assert_allclose(c.evaluate([1 / 6, 0.5], 1), 0.0, atol=1e-14)
+    arc = curves.by_arc_length(c)
+    assert arc.table_size < 1000
+    assert arc.length == pytest.approx(exact_length(c), rel=1e-11)
+    s = np.linspace(0, arc.length, 10001)
+    assert np.abs(arc.arc_length(arc.parameter(s)) - s).max() <= TOL * arc.length
+
+
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 10_000), st.integers(2, 7), st.sampled_from([0.0, 0.5, 1.0]))
 def test_reparametrisation_accuracy_property(seed, n, alpha):

@@ -1,0 +1,196 @@
+"""Figures for the curve lessons (03-05), drawn with matplotlib.
+
+Every function draws into ``ax`` when given one (else a new figure) and
+returns the figure; the numbers come from :mod:`animlib.curves`, the lesson
+asserts them, this module only shows them.
+
+* :func:`basis` -- the Hermite basis functions F0..F3 (or a derivative).
+* :func:`curve` -- a 2D curve with its keys and, optionally, its tangents drawn
+  as lines through the keys (the lecture: "tangenta je přímka procházející
+  daným bodem ve směru tečného vektoru").
+* :func:`samples` -- points on a curve, e.g. at uniform ``t`` or equal arc length.
+* :func:`speed` -- ``|Q'(t)|`` against ``t``.
+* :class:`SliderFigure` -- sliders that redraw a figure; the picture is an
+  ``ipywidgets.Image`` re-rendered on every change, so it works the same in
+  JupyterLab, headless under nbval and in a real browser (the slider visibly
+  changes the image), and ``.set(...)`` lets a lesson assert what a slider does.
+"""
+from __future__ import annotations
+
+from typing import Callable, Mapping
+
+import numpy as np
+
+from ._validate import as_float_array
+
+__all__ = ["basis", "curve", "samples", "speed", "SliderFigure", "KEY_COLOR", "BASIS_COLORS"]
+
+KEY_COLOR = "#d62728"
+BASIS_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd")
+
+
+def _axes(ax, figsize=(5.0, 3.5)):
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=figsize, layout="constrained")
+    return ax.figure, ax
+
+
+def basis(derivative=0, *, ax=None, n=201):
+    """Plot the four Hermite basis functions (or their ``derivative``) on ``[0, 1]``."""
+    from .curves import hermite_basis
+
+    fig, ax = _axes(ax)
+    u = np.linspace(0.0, 1.0, n)
+    f = hermite_basis(u, derivative)
+    names = ("F0 (P0)", "F1 (P1)", "F2 (P'0)", "F3 (P'1)")
+    tick = "'" * derivative
+    for k in range(4):
+        ax.plot(u, f[:, k], color=BASIS_COLORS[k], lw=2,
+                label=names[k].replace(" ", f"{tick} ", 1))
+    ax.axhline(0, color="0.6", lw=0.8)
+    ax.set(xlabel="t", ylabel="value" if derivative == 0 else f"derivative {derivative}",
+           title="Hermite basis" + ("" if derivative == 0 else f", derivative {derivative}"))
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def curve(c, *, ax=None, n=400, keys=True, tangents=False, tangent_scale=1.0 / 3.0,
+          label=None, color="#1f77b4", lw=2.0, **kwargs):
+    """Draw a 2D curve ``c`` (curve protocol) with its keys and tangents.
+
+    Parameters
+    ----------
+    c : curve with ``grid`` and ``evaluate``
+        Points of dimension 2.
+    n : int
+        Samples for the polyline (uniform in ``t``).
+    keys : bool
+        Mark the points at the knots.
+    tangents : bool
+        Draw the tangent at each knot as a line segment through it, from
+        ``Q - s Q'`` to ``Q + s Q'`` with ``s = tangent_scale`` (one third of the
+        derivative is the Bézier control-point distance).
+    """
+    fig, ax = _axes(ax)
+    g = np.asarray(c.grid, dtype=float)
+    t = np.linspace(g[0], g[-1], n)
+    q = c.evaluate(t)
+    ax.plot(q[:, 0], q[:, 1], color=color, lw=lw, label=label, **kwargs)
+    k = c.evaluate(g)
+    if keys:
+        ax.plot(k[:, 0], k[:, 1], "o", color=KEY_COLOR, ms=6, zorder=3)
+    if tangents:
+        d = c.evaluate(g, 1) * tangent_scale
+        seg = np.stack([k - d, k + d], axis=1)      # (K, 2, 2)
+        from matplotlib.collections import LineCollection
+
+        ax.add_collection(LineCollection(seg, colors="0.3", linewidths=1.2, zorder=2))
+        ax.plot(seg[:, 1, 0], seg[:, 1, 1], ">", color="0.3", ms=4, zorder=2)
+    ax.set_aspect("equal", adjustable="datalim")
+    return fig
+
+
+def samples(points, *, ax=None, color="k", label=None, ms=4.0):
+    """Mark points (shape ``(N, 2)``) on a drawing, e.g. samples of a curve."""
+    p = as_float_array(points, "points", trailing=(2,)).reshape(-1, 2)
+    fig, ax = _axes(ax)
+    ax.plot(p[:, 0], p[:, 1], "o", color=color, ms=ms, label=label, zorder=4)
+    return fig
+
+
+def speed(c, *, ax=None, n=400, label=None, **kwargs):
+    """Plot the speed ``|Q'(t)|`` of curve ``c`` against its parameter; keys dotted."""
+    fig, ax = _axes(ax)
+    g = np.asarray(c.grid, dtype=float)
+    t = np.linspace(g[0], g[-1], n)
+    d = np.asarray(c.evaluate(t, 1))
+    v = np.abs(d) if d.ndim == 1 else np.linalg.norm(d, axis=-1)
+    ax.plot(t, v, label=label, **kwargs)
+    for x in g:
+        ax.axvline(x, color="0.8", lw=0.8, ls=":", zorder=0)
+    ax.set(xlabel="t", ylabel="|Q'(t)|")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+class SliderFigure:
+    """Sliders that redraw a matplotlib figure shown as an image widget.
+
+    Parameters
+    ----------
+    draw : callable ``(ax, **values) -> None``
+        Draws the picture for the current slider values into a cleared axes.
+    sliders : mapping name -> ipywidgets slider
+        The controls; ``values[name]`` is each slider's ``value``.
+    figsize : tuple, optional
+    dpi : int, optional
+
+    Notes
+    -----
+    The figure is a :class:`matplotlib.figure.Figure` rendered with Agg (not
+    pyplot), so nothing leaks into the cell's other outputs; every change of a
+    slider re-renders it into the ``ipywidgets.Image``. Displaying the object
+    shows the sliders above the picture.
+    """
+
+    def __init__(self, draw: Callable, sliders: Mapping, *, figsize=(6.0, 4.0), dpi=80):
+        import ipywidgets as widgets
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        self._draw = draw
+        self.sliders = dict(sliders)
+        self.figure = Figure(figsize=figsize, dpi=dpi, layout="constrained")
+        FigureCanvasAgg(self.figure)
+        self.ax = self.figure.add_subplot()
+        self.image = widgets.Image(format="png")
+        for s in self.sliders.values():
+            s.observe(self._on_change, names="value")
+        self.widget = widgets.VBox([widgets.HBox(list(self.sliders.values()),
+                                                 layout=widgets.Layout(flex_flow="row wrap")),
+                                    self.image])
+        self._hold = False
+        self.redraw()
+
+    @property
+    def values(self) -> dict:
+        """Current slider values by name."""
+        return {k: s.value for k, s in self.sliders.items()}
+
+    def _on_change(self, change=None):
+        if not self._hold:
+            self.redraw()
+
+    def redraw(self) -> np.ndarray:
+        """Draw for the current values; update the image widget; return the RGB pixels."""
+        import io
+
+        self.ax.clear()
+        self._draw(self.ax, **self.values)
+        self.figure.canvas.draw()
+        rgb = np.asarray(self.figure.canvas.buffer_rgba())[..., :3].copy()
+        buf = io.BytesIO()
+        self.figure.savefig(buf, format="png")
+        self.image.value = buf.getvalue()
+        return rgb
+
+    def set(self, **values) -> np.ndarray:
+        """Move sliders (by name) as a user would, redraw once, return the RGB pixels."""
+        unknown = set(values) - set(self.sliders)
+        if unknown:
+            raise ValueError(f"values: unknown slider(s) {sorted(unknown)}; "
+                             f"have {sorted(self.sliders)}")
+        self._hold = True
+        try:
+            for k, v in values.items():
+                self.sliders[k].value = v
+        finally:
+            self._hold = False
+        return self.redraw()
+
+    def _repr_mimebundle_(self, **kwargs):
+        return self.widget._repr_mimebundle_(**kwargs)

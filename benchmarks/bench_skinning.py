@@ -33,7 +33,7 @@ import numpy as np
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
 
-from animlib import models_mesh as models  # noqa: E402
+from animlib import models  # noqa: E402
 from animlib import quaternion as quat  # noqa: E402
 from animlib import skinning as sk  # noqa: E402
 

@@ -166,7 +166,7 @@ def test_swing_twist_decomposition():
 
 def test_dqs_keeps_volume_under_twist_lbs_loses_it():
     # a closed tube: two rings plus caps is enough for the volume trend
-    from animlib import models_mesh as models
+    from animlib import models
 
     mesh = models.candy_cylinder(n_bones=2)
     pal = models.twist_palette(mesh, np.pi * 0.9)
@@ -292,7 +292,7 @@ def test_prune_and_dense_round_trip():
 
 
 def test_skin_dispatch():
-    from animlib import models_mesh as models
+    from animlib import models
 
     mesh = models.candy_cylinder()
     pal = models.twist_palette(mesh, 1.0)

@@ -137,11 +137,18 @@ def _axis_angle_matrix(axis, angle):
     return m
 
 
+def _cross(a, b):
+    """Cross product along the last axis (faster than np.cross on small batches)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def _rotate_about(v, axis, angle):
     """Rotate vectors ``v`` about unit ``axis`` by ``angle`` (Rodrigues, no matrix)."""
     c = np.cos(angle)[..., None]
     s = np.sin(angle)[..., None]
-    return v * c + np.cross(axis, v) * s + axis * (_dot(axis, v)[..., None] * (1.0 - c))
+    return v * c + _cross(axis, v) * s + axis * (_dot(axis, v)[..., None] * (1.0 - c))
 
 
 def _min_rotation(a, b):
@@ -351,6 +358,13 @@ class Chain:
         s(self, "dof_axis", np.array(ax, dtype=float).reshape(-1, 3))
         s(self, "lower", np.array(lo, dtype=float))
         s(self, "upper", np.array(hi, dtype=float))
+        K = np.zeros((len(dj), 3, 3))
+        for k, a in enumerate(ax):
+            K[k] = [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]
+        s(self, "_K", K)
+        s(self, "_K2", K @ K)
+        s(self, "_offset_nonzero", np.any(off != 0.0, axis=-1))
+        s(self, "_rest_identity", np.all(np.abs(self.rest - np.eye(3)) == 0.0, axis=(-2, -1)))
 
     @property
     def n_joints(self) -> int:
@@ -404,21 +418,27 @@ class Chain:
         rots = np.empty(lead + (n, 3, 3))
         piv = np.empty(lead + (m, 3))
         axes = np.empty(lead + (m, 3))
-        R = np.broadcast_to(np.eye(3), lead + (3, 3))
+        # R(a, θ) = I + sin θ K + (1 − cos θ) K², K the cross-product matrix of a
+        sin = np.sin(theta)[..., None, None]
+        vers = 1.0 - np.cos(theta)[..., None, None]
+        R = np.empty(lead + (3, 3))
+        R[...] = np.eye(3)
         p = np.zeros(lead + (3,))
         k = 0
         for i in range(n):
-            p = p + np.einsum("...ij,j->...i", R, self.offsets[i])
-            R = R @ self.rest[i]
+            if self._offset_nonzero[i]:
+                p = p + R @ self.offsets[i]
+            if not self._rest_identity[i]:
+                R = R @ self.rest[i]
             while k < m and self.dof_joint[k] == i:
-                a = np.einsum("...ij,j->...i", R, self.dof_axis[k])
-                axes[..., k, :] = a
+                axes[..., k, :] = R @ self.dof_axis[k]
                 piv[..., k, :] = p
-                R = R @ _axis_angle_matrix(self.dof_axis[k], theta[..., k])
+                R = (R + sin[..., k, :, :] * (R @ self._K[k])
+                     + vers[..., k, :, :] * (R @ self._K2[k]))
                 k += 1
             pos[..., i, :] = p
             rots[..., i, :, :] = R
-        eff = p + np.einsum("...ij,j->...i", R, self.end_offset)
+        eff = p + R @ self.end_offset
         return {"positions": pos, "rotations": rots, "pivots": piv, "axes": axes,
                 "effector": eff, "effector_rotation": R}
 
@@ -678,16 +698,18 @@ def ccd_step(pivot, axis, effector, target):
     axis = np.asarray(axis, dtype=float)
     u = np.asarray(effector, dtype=float) - pivot
     w = np.asarray(target, dtype=float) - pivot
-    u = u - _dot(u, axis)[..., None] * axis
-    w = w - _dot(w, axis)[..., None] * axis
-    ok = (_norm(u) > 1e-12) & (_norm(w) > 1e-12)
-    ang = np.arctan2(_dot(axis, np.cross(u, w)), _dot(u, w))
-    return np.where(ok, ang, 0.0)
+    # the axis components drop out of both the triple product and the dot product
+    # of the projections:  a·(u⊥ × w⊥) = a·(u × w),  u⊥·w⊥ = u·w − (a·u)(a·w)
+    y = _dot(axis, _cross(u, w))
+    x = _dot(u, w) - _dot(axis, u) * _dot(axis, w)
+    scale = _dot(u, u) * _dot(w, w)
+    # projections of zero length (effector or target on the axis): no turn
+    return np.where(x * x + y * y > 1e-24 * scale + 1e-300, np.arctan2(y, x), 0.0)
 
 
 def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_offset=None,
         root_transform=None, theta=None, tol=1e-4, max_iter=200, damping=1.0,
-        max_step=None) -> IKResult:
+        max_step=None, accelerate=True) -> IKResult:
     """Cyclic coordinate descent with per-DOF joint limits.
 
     One sweep visits the DOFs from the end effector towards the root and changes
@@ -718,6 +740,13 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
         Fraction of the optimal angle applied per step.
     max_step : float, optional
         Largest change of one angle per step (radians).
+    accelerate : bool
+        After each sweep, try a Hooke–Jeeves *pattern move* (R. Hooke, T. A.
+        Jeeves, J. ACM 8(2), 1961): a step of ω times the sweep's change (ω
+        doubling while it helps, up to 64), kept only where it lowers the error.
+        Near full extension plain CCD creeps; this cuts its long tail of sweeps
+        (on the benchmark chain the worst case from ~2000 to ~150). ``False``
+        gives the textbook CCD.
 
     Returns
     -------
@@ -733,26 +762,55 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
     if max_step is not None and not max_step > 0:
         raise ValueError(f"max_step: expected a positive angle, got {max_step!r}")
     t, th, lead = _batch(chain, target, theta)
-    iters = np.zeros(lead, dtype=np.int64)
+    m = chain.n_dofs
+    tf = t.reshape(-1, 3)
+    thf = th.reshape(-1, m)
+    err = np.zeros(tf.shape[0])
+    iters = np.zeros(tf.shape[0], dtype=np.int64)
     hist = []
-    for _ in range(max_iter + 1):
-        f = chain.forward(th)
+    idx = np.arange(tf.shape[0])           # the solves still running (compacted batch)
+    omega = np.ones(tf.shape[0])
+    lo, hi = chain.lower, chain.upper
+    for sweep in range(max_iter + 1):
+        sub = thf[idx]
+        f = chain.forward(sub)
         e = f["effector"]
-        err = _norm(e - t)
-        hist.append(err)
-        active = err > tol
-        if _ == max_iter or not np.any(active):
+        tt = tf[idx]
+        err[idx] = _norm(e - tt)
+        hist.append(err.reshape(lead).copy())
+        keep = err[idx] > tol
+        if sweep == max_iter or not np.any(keep):
             break
-        iters = iters + active
-        for k in range(chain.n_dofs - 1, -1, -1):
-            p, a = f["pivots"][..., k, :], f["axes"][..., k, :]
-            d = damping * ccd_step(p, a, e, t)
+        if not np.all(keep):
+            idx, sub, e, tt = idx[keep], sub[keep], e[keep], tt[keep]
+            piv, axs = f["pivots"][keep], f["axes"][keep]
+        else:
+            piv, axs = f["pivots"], f["axes"]
+        iters[idx] += 1
+        before = sub.copy()
+        for k in range(m - 1, -1, -1):
+            p, a = piv[:, k], axs[:, k]
+            d = damping * ccd_step(p, a, e, tt)
             if max_step is not None:
                 d = np.clip(d, -max_step, max_step)
-            new = _project_angle(th[..., k] + d, chain.lower[k], chain.upper[k])
-            d = np.where(active, new - th[..., k], 0.0)
-            th[..., k] += d
+            new = _project_angle(sub[:, k] + d, lo[k], hi[k])
+            d = new - sub[:, k]
+            sub[:, k] = new
             e = p + _rotate_about(e - p, a, d)
+        if accelerate:
+            # Hooke–Jeeves pattern move: near full extension CCD creeps in one
+            # direction; try a longer step along this sweep's change and keep it
+            # only where it lowers the error
+            delta = np.mod(sub - before + np.pi, 2.0 * np.pi) - np.pi
+            w = omega[idx][:, None]
+            cand = _limit_angles(sub + w * delta, lo, hi)
+            ec = chain.forward(cand)["effector"]
+            better = _dot(ec - tt, ec - tt) < _dot(e - tt, e - tt)
+            sub = np.where(better[:, None], cand, sub)
+            omega[idx] = np.where(better, np.minimum(2.0 * omega[idx], 64.0), 1.0)
+        thf[idx] = sub
+    th = thf.reshape(lead + (m,))
+    iters = iters.reshape(lead)
     return _result(chain, th, t, iters, hist, tol, prob)
 
 

@@ -189,7 +189,11 @@ def test_fabrik_reaches_random_targets():
     assert np.allclose(ik.chain_positions(ch, r.angles), r.positions, atol=1e-9)
 
 
-@pytest.mark.parametrize("solver", [ik.ccd, ik.dls])
+def textbook_ccd(*args, **kw):
+    return ik.ccd(*args, accelerate=False, **kw)
+
+
+@pytest.mark.parametrize("solver", [ik.ccd, textbook_ccd, ik.dls])
 def test_joint_limits_are_never_violated(solver):
     lo = np.array([-0.5, -0.2, 0.0, -1.0, -0.3, -2.0])
     hi = np.array([0.5, 0.9, 1.2, 1.0, 0.3, 2.0])

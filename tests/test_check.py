@@ -454,3 +454,96 @@ def test_other_metrics():
     assert metrics.matrix_rotation_angle(m, np.eye(3)) == pytest.approx(0.7)
     assert metrics.matrix_rotation_angle(m.T, m) == pytest.approx(1.4)
     assert metrics.rotation_angle.unit == "rad"
+
+
+# -- rotation-matrix checkers ----------------------------------------------------------------
+
+def _rodrigues(axis, angle, transposed=False, normalise=True):
+    a = np.asarray(axis, dtype=float)
+    if normalise:
+        a = a / np.linalg.norm(a)
+    x, y, z = a
+    k = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
+    if transposed:
+        k = k.T
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+
+def _from_matrix_w_branch_only(m):
+    w = np.sqrt(1 + np.trace(m)) / 2
+    v = np.array([m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]]) / (4 * w)
+    return np.r_[w, v]
+
+
+def _shepperd(m):
+    # an independent robust answer: the eigenvector of Bar-Itzhack's symmetric 4x4 matrix
+    k = np.array([
+        [m[0, 0] + m[1, 1] + m[2, 2], m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]],
+        [m[2, 1] - m[1, 2], m[0, 0] - m[1, 1] - m[2, 2], m[0, 1] + m[1, 0], m[0, 2] + m[2, 0]],
+        [m[0, 2] - m[2, 0], m[0, 1] + m[1, 0], m[1, 1] - m[0, 0] - m[2, 2], m[1, 2] + m[2, 1]],
+        [m[1, 0] - m[0, 1], m[0, 2] + m[2, 0], m[1, 2] + m[2, 1], m[2, 2] - m[0, 0] - m[1, 1]]])
+    vals, vecs = np.linalg.eigh(k)
+    return vecs[:, np.argmax(vals)]
+
+
+@pytest.mark.parametrize("name, fn, failing", [
+    ("matrix_2d", lambda a: np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]), None),
+    ("matrix_2d", lambda a: np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]]),
+     "counter-clockwise: R(90°) maps x to y"),
+    ("matrix_3d", _rodrigues, None),
+    ("matrix_3d", lambda ax, a: _rodrigues(ax, a, transposed=True),
+     "90° about x, y, z (right-hand rule)"),
+    ("matrix_3d", lambda ax, a: _rodrigues(ax, a, normalise=False), "non-unit axis (normalise it)"),
+    ("from_matrix", _shepperd, None),
+    ("from_matrix", _from_matrix_w_branch_only,
+     "180° and near 180° (w ≈ 0): pick the largest component"),
+])
+def test_rotation_checkers(name, fn, failing):
+    r = getattr(check, name)(fn)
+    if failing is None:
+        assert r.passed, str(r)
+    else:
+        assert r.status == "failed" and failing in r.failed, str(r)
+    if name == "matrix_3d" and failing == "non-unit axis (normalise it)":
+        assert r.failed == [failing]
+
+
+def test_w_branch_from_matrix_is_named_at_180_degrees():
+    s = check.from_matrix(_from_matrix_w_branch_only).subtest("180°")
+    assert "180° about (1, 0, 0)" in s.where
+    assert "infinity" in s.problem or "NaN" in s.problem
+
+
+# -- never a hang, and NaN located on a t grid ------------------------------------------------
+
+def test_endless_loop_is_stopped_and_reported():
+    def spin(x):
+        while True:
+            try:
+                x = x + 1
+            except Exception:          # a student's catch-all must not swallow the time limit
+                pass
+
+    @check.checker(reference=np.square, name="_test_square_loop", time_limit=0.2,
+                   subtests=[SubTest("squares", [Case((2.0,), "x = 2"), Case((3.0,), "x = 3")],
+                                     metrics.close, 1e-12)])
+    def square(fn):
+        """Check ``fn(x) -> x²``."""
+
+    t0 = time.perf_counter()
+    r = square(spin)
+    assert time.perf_counter() - t0 < 2.0
+    assert r.status == "error"
+    assert "did not return within 0.2 s" in r.message and "x = 2" in r.message
+    assert square(lambda x: x * x).passed           # the alarm is disarmed afterwards
+
+
+def test_nan_on_a_t_grid_names_the_t():
+    r = check.nlerp(nlerp_no_shortest)
+    s = r.subtest("shortest path")
+    assert "returned NaN for t = 0.5" in s.problem and "antipodal" in s.where
+
+
+def test_not_attempted_card_lists_what_will_be_checked():
+    text = str(check.slerp(stub))
+    assert "it will check:" in text and "constant angular speed" in text

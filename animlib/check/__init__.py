@@ -85,8 +85,13 @@ draws the reference as a grey ghost, yours coloured by error (green = within
 tolerance, red = far off) and marks the worst case. Keep a checker call under
 ~2 s including the picture; pictures are only built when displayed.
 
+Each call of the student's function is limited to ``time_limit`` seconds
+(``checker(..., time_limit=)``, default 5 s; main thread on Unix), so an
+endless loop is reported as an error instead of hanging the lesson.
+
 Available checkers: :func:`available` lists them (quaternions: ``mul``,
-``conj``, ``from_axis_angle``, ``rotate``, ``to_matrix``, ``slerp``, ``nlerp``).
+``conj``, ``from_axis_angle``, ``rotate``, ``to_matrix``, ``from_matrix``,
+``slerp``, ``nlerp``; rotation matrices: ``matrix_2d``, ``matrix_3d``).
 """
 from __future__ import annotations
 

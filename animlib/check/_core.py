@@ -12,9 +12,12 @@ import functools
 import html
 import io
 import math
+import signal
+import threading
 import traceback
 import warnings
 import zlib
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
@@ -40,6 +43,35 @@ STATUSES = ("passed", "failed", "not attempted", "error")
 #: name -> checker function; filled by :func:`checker` when a topic module is imported.
 registry: dict[str, Callable] = {}
 
+#: Seconds one call of the student's function may take before it counts as an endless loop.
+TIME_LIMIT = 5.0
+
+
+class _TimeUp(BaseException):
+    """Raised by the alarm inside a student's call (a BaseException, so that the student's
+    own ``except Exception`` cannot swallow it)."""
+
+
+@contextmanager
+def _time_limit(seconds: float):
+    """Interrupt the block after ``seconds`` (main thread on Unix; elsewhere no limit)."""
+    usable = (seconds and hasattr(signal, "setitimer")
+              and threading.current_thread() is threading.main_thread())
+    if not usable:
+        yield
+        return
+
+    def on_alarm(signum, frame):
+        raise _TimeUp()
+
+    old = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
 
 @dataclass(eq=False)
 class Case:
@@ -57,7 +89,9 @@ class Case:
         Keyword arguments.
     data : dict, optional
         Anything the metric or the picture needs besides the arguments
-        (e.g. the ``t`` grid of an interpolation).
+        (e.g. the ``t`` grid of an interpolation). ``data["rows"]``, a list of
+        labels for the first axis of a stacked output (e.g. ``"t = 0.5"``), makes
+        a NaN message say where it is.
     """
 
     args: tuple
@@ -321,6 +355,8 @@ class CheckResult:
         lines = [self._headline()]
         if self.message:
             lines.append(f"  {self.message}")
+        if self.status == "not attempted" and self.subtests:
+            lines.append("  it will check: " + "; ".join(s.name for s in self.subtests))
         if self.status != "not attempted":
             for s in self.subtests:
                 mark = "✓" if s.passed else "✗"
@@ -365,6 +401,9 @@ class CheckResult:
                      "<tr style='text-align:left'><th></th><th>sub-test</th><th>worst error</th>"
                      "<th>where</th><th></th></tr>" + "".join(rows) + "</table>")
         msg = f"<div>{e(self.message)}</div>" if self.message else ""
+        if self.status == "not attempted" and self.subtests:
+            msg += ("<div style='color:#57606a'>it will check: "
+                    + "; ".join(e(s.name) for s in self.subtests) + "</div>")
         img = ""
         png = self.png
         if png is not None:
@@ -410,7 +449,7 @@ def _student_frame(exc: BaseException) -> str:
     return ""
 
 
-def _as_output(out, want_shape: tuple) -> tuple[np.ndarray | None, str, str]:
+def _as_output(out, want_shape: tuple, rows=None) -> tuple[np.ndarray | None, str, str]:
     """Convert a student's return value; return (array, problem, kind)."""
     if out is None:
         return None, "returned None (is a `return` missing?)", "shape"
@@ -424,14 +463,18 @@ def _as_output(out, want_shape: tuple) -> tuple[np.ndarray | None, str, str]:
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
         what = "NaN" if np.isnan(a[idx]) else "infinity"
-        at = f" at index {list(idx)}" if idx else ""
+        if rows is not None and idx and idx[0] < len(rows):
+            at = f" for {rows[idx[0]]}" + (f" at index {list(idx[1:])}" if idx[1:] else "")
+        else:
+            at = f" at index {list(idx)}" if idx else ""
         return a, f"returned {what}{at}", "nan"
     return a, "", ""
 
 
-def _run_subtest(st: SubTest, fn: Callable, reference: Callable,
-                 rng: np.random.Generator) -> tuple[list[Record], str | None]:
-    """Run one sub-test; return its records and a checker-bug message (or None)."""
+def _run_subtest(st: SubTest, fn: Callable, reference: Callable, rng: np.random.Generator,
+                 time_limit: float = TIME_LIMIT) -> tuple[list[Record], str | None, bool]:
+    """Run one sub-test; return its records, a checker-bug message (or None), and whether
+    the run must stop (the student's function did not return in time)."""
     call = st.call or _default_call
     cases = st.cases(rng) if callable(st.cases) else st.cases
     records = []
@@ -442,14 +485,19 @@ def _run_subtest(st: SubTest, fn: Callable, reference: Callable,
                 ref = np.asarray(call(reference, case), dtype=np.float64)
         except Exception as exc:  # our bug, not the student's
             return records, (f"the checker's reference failed on {case.label}: "
-                             f"{_exc_text(exc)} (a bug in animlib, please report it)")
+                             f"{_exc_text(exc)} (a bug in animlib, please report it)"), False
         want = st.shape(case) if callable(st.shape) else (st.shape or ref.shape)
         student_case = Case(tuple(_copy_arg(a) for a in case.args), case.label,
                             {k: _copy_arg(v) for k, v in case.kwargs.items()}, case.data)
         try:
-            with np.errstate(all="ignore"), warnings.catch_warnings():
+            with np.errstate(all="ignore"), warnings.catch_warnings(), _time_limit(time_limit):
                 warnings.simplefilter("ignore")
                 raw = call(fn, student_case)
+        except _TimeUp:
+            records.append(Record(st.name, case, ref, None, math.inf, False,
+                                  f"did not return within {time_limit:g} s (an endless loop?)",
+                                  "exception"))
+            return records, None, True
         except NotImplementedError:
             records.append(Record(st.name, case, ref, None, math.inf, False,
                                   "raised NotImplementedError", "not attempted"))
@@ -461,7 +509,7 @@ def _run_subtest(st: SubTest, fn: Callable, reference: Callable,
             records.append(Record(st.name, case, ref, None, math.inf, False,
                                   f"raised {_exc_text(exc)}{_student_frame(exc)}", "exception"))
             continue
-        out, problem, kind = _as_output(raw, want)
+        out, problem, kind = _as_output(raw, want, case.data.get("rows"))
         if out is None:
             records.append(Record(st.name, case, ref, None, math.inf, False, problem, kind))
             continue
@@ -470,12 +518,12 @@ def _run_subtest(st: SubTest, fn: Callable, reference: Callable,
                 err = float(np.max(st.metric(out, ref, case)))
         except Exception as exc:
             return records, (f"the metric of {st.name!r} failed on {case.label}: "
-                             f"{_exc_text(exc)} (a bug in animlib, please report it)")
+                             f"{_exc_text(exc)} (a bug in animlib, please report it)"), False
         if not math.isfinite(err):
             err = math.inf
         ok = not problem and err <= st.tol
         records.append(Record(st.name, case, ref, out, err, ok, problem, kind))
-    return records, None
+    return records, None, False
 
 
 def _summarise(st: SubTest, records: list[Record]) -> SubResult:
@@ -495,11 +543,14 @@ def _summarise(st: SubTest, records: list[Record]) -> SubResult:
 
 
 def run(name: str, fn: Callable, reference: Callable, subtests: Sequence[SubTest],
-        picture: Callable | None = None, seed: int | None = None) -> CheckResult:
+        picture: Callable | None = None, seed: int | None = None,
+        time_limit: float = TIME_LIMIT) -> CheckResult:
     """Run ``fn`` on every sub-test's cases and judge it; never raises.
 
     ``seed`` defaults to a stable hash of ``name``, so the cases are the same
-    on every run and every machine.
+    on every run and every machine. A call of ``fn`` that takes longer than
+    ``time_limit`` seconds is stopped (in the main thread on Unix) and reported
+    as an error, so an endless loop cannot hang a lesson.
     """
     if not callable(fn):
         return CheckResult(name, "error", [], f"expected a function, got {type(fn).__name__}")
@@ -510,11 +561,15 @@ def run(name: str, fn: Callable, reference: Callable, subtests: Sequence[SubTest
     results: list[SubResult] = []
     try:
         for st in subtests:
-            recs, bug = _run_subtest(st, fn, reference, rng)
+            recs, bug, stop = _run_subtest(st, fn, reference, rng, time_limit)
             if bug:
                 return CheckResult(name, "error", results, bug, records + recs, picture)
             records += recs
             results.append(_summarise(st, recs))
+            if stop:
+                return CheckResult(name, "error", results,
+                                   f"{recs[-1].problem} on {recs[-1].case.label}",
+                                   records, picture)
     except Exception as exc:  # anything else unexpected in the checker itself
         return CheckResult(name, "error", results,
                            f"the checker failed: {_exc_text(exc)} (a bug in animlib)",
@@ -536,7 +591,7 @@ def run(name: str, fn: Callable, reference: Callable, subtests: Sequence[SubTest
 
 def checker(*, reference: Callable, subtests: Sequence[SubTest],
             picture: Callable | None = None, seed: int | None = None,
-            name: str | None = None):
+            name: str | None = None, time_limit: float = TIME_LIMIT):
     """Decorator: turn a documented stub into the checker ``check.<name>``.
 
     The decorated function's body is never run; its name becomes the checker's
@@ -558,6 +613,9 @@ def checker(*, reference: Callable, subtests: Sequence[SubTest],
         Seed of the case generators (default: a hash of the name).
     name : str, optional
         Overrides the function's name.
+    time_limit : float, optional
+        Seconds one call of the student's function may take (default
+        :data:`TIME_LIMIT`).
     """
 
     def wrap(stub: Callable) -> Callable:
@@ -565,7 +623,7 @@ def checker(*, reference: Callable, subtests: Sequence[SubTest],
 
         @functools.wraps(stub)
         def run_checker(fn: Callable) -> CheckResult:
-            return run(cname, fn, reference, subtests, picture, seed)
+            return run(cname, fn, reference, subtests, picture, seed, time_limit)
 
         run_checker.reference = reference
         run_checker.subtests = list(subtests)

@@ -172,7 +172,8 @@ def points_2d(extract: Callable, *, title: str = "", n: int = 4,
                            edgecolors="red", linewidths=2, zorder=3, label="worst")
             if equal:
                 ax.set_aspect("equal", adjustable="datalim")
-            ax.set_title(f"{'✓' if rec.ok else '✗'} {_short(rec.case.label)}", fontsize=8,
+            ax.set_title(f"{'✓' if rec.ok else '✗'} {_short(rec.subtest, 30)}\n"
+                         f"{_short(rec.case.label)}", fontsize=8,
                          color="#1a7f37" if rec.ok else "#cf222e")
             ax.tick_params(labelsize=7)
         axs[0].legend(fontsize=7, loc="best")
@@ -302,7 +303,8 @@ def frames_3d(to_dirs: Callable, *, title: str = "", n: int = 6,
             mark = "✓" if rec.ok else "✗"
             star = "  ← worst" if items[i][3] else ""
             err = "—" if not math.isfinite(rec.error) else f"{rec.error:.2g}"
-            lines.append(f"{i + 1}. {mark} {_short(rec.case.label, 44)} (error {err}){star}")
+            lines.append(f"{i + 1}. {mark} [{_short(rec.subtest, 22)}] "
+                         f"{_short(rec.case.label, 40)} (error {err}){star}")
         half = (len(lines) + 1) // 2
         cap.text(0.0, 1.0, "\n".join(lines[:half]), va="top", fontsize=7, family="monospace",
                  transform=cap.transAxes)

@@ -371,7 +371,8 @@ def _interp_case(p, q, t, what=""):
 def _grid_case(p, q, ts, what=""):
     ts = np.asarray(ts, dtype=float)
     lab = f"p = {_describe(p)}, q = {_describe(q)}, t = {ts[0]:g}…{ts[-1]:g}"
-    return Case((p, q), lab + (f" ({what})" if what else ""), data={"t": ts})
+    return Case((p, q), lab + (f" ({what})" if what else ""),
+                data={"t": ts, "rows": [f"t = {t:g}" for t in ts]})
 
 
 def _grid_call(fn, case):

@@ -298,3 +298,26 @@ def test_subset_keeps_bind_positions():
     sub = sk.subset([sk.names[k] for k in keep])
     full = sk.bind_positions()
     np.testing.assert_allclose(sub.bind_positions(), full[np.unique(keep)], atol=1e-10)
+
+
+# ---------------------------------------------------------------- the skeleton view
+
+def test_view_joint_explorer_and_clip_player_change_the_picture():
+    from animlib import models, view
+
+    sk = models.humanoid()
+    v = view.joint_explorer(sk, ["l_shoulder", "l_elbow"])
+    before = v.image.copy()
+    after = v.set(l_shoulder=60)
+    assert (before != after).any(axis=-1).mean() > 0.002
+    np.testing.assert_array_equal(v.state["moved"], sk.descendants("l_shoulder"))
+    # the drawn model matrices are FK of the slider pose: the hand moved, the head did not
+    bind = sk.bind_positions()
+    moved = np.linalg.norm(v.state["model"][:, :3, 3] - bind, axis=1)
+    assert moved[sk.index("l_hand")] > 0.1 and moved[sk.index("head")] < 1e-12
+    p = view.clip_player(sk, models.wave(), fps=10)
+    first = p.image.copy()
+    assert (first != p.set(frame=3)).any()
+    assert p.model.shape == (10, sk.n_joints, 4, 4)
+    with pytest.raises(ValueError, match="no joint named"):
+        view.joint_explorer(sk, ["tail"])

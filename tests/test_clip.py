@@ -203,3 +203,30 @@ def test_dense_round_trip():
     np.testing.assert_allclose(back.scale, pose.scale, atol=1e-12)
     assert same_rotation(back.rotation, pose.rotation)
     assert set(INTERPOLATIONS) >= {"step", "linear", "slerp", "cubic"}
+
+
+# ---------------------------------------------------------------- the exercise checker
+
+def _sample(times, values, t, clamp=True, uniform=False):
+    if uniform:  # the classic slip: pretending the keys are evenly spaced
+        times = np.linspace(times[0], times[-1], len(times))
+    i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+    u = (t - times[i]) / (times[i + 1] - times[i])
+    if clamp:
+        u = np.clip(u, 0, 1)
+    return values[i] + (values[i + 1] - values[i]) * u
+
+
+def test_sample_linear_checker():
+    from animlib import check
+
+    assert check.sample_linear(_sample).passed
+    no_clamp = check.sample_linear(lambda a, b, t: _sample(a, b, t, clamp=False))
+    assert [s.passed for s in no_clamp.subtests] == [True, True, False]
+    uniform = check.sample_linear(lambda a, b, t: _sample(a, b, t, uniform=True))
+    assert not uniform.subtests[1].passed
+
+    def stub(times, values, t):
+        raise NotImplementedError
+
+    assert check.sample_linear(stub).status == "not attempted"

@@ -321,3 +321,53 @@ def test_view_joint_explorer_and_clip_player_change_the_picture():
     assert p.model.shape == (10, sk.n_joints, 4, 4)
     with pytest.raises(ValueError, match="no joint named"):
         view.joint_explorer(sk, ["tail"])
+
+
+# ---------------------------------------------------------------- the exercise checkers
+
+def _chain(angles, lengths, cumulative=True):
+    th = np.cumsum(angles) if cumulative else np.asarray(angles)
+    p = np.zeros((len(angles) + 1, 2))
+    p[1:, 0] = np.cumsum(lengths * np.cos(th))
+    p[1:, 1] = np.cumsum(lengths * np.sin(th))
+    return p
+
+
+def _loop_fk(parents, local, mode="right"):
+    m = np.empty_like(local)
+    for j, p in enumerate(parents):
+        if p < 0:
+            m[j] = local[j]
+        elif mode == "right":
+            m[j] = m[p] @ local[j]
+        elif mode == "reversed":
+            m[j] = local[j] @ m[p]
+        else:  # previous joint instead of the parent
+            m[j] = m[j - 1] @ local[j]
+    return m
+
+
+def _stub(*args):
+    raise NotImplementedError
+
+
+def test_chain_fk_checker():
+    from animlib import check
+
+    assert check.chain_fk(_chain).passed
+    bad = check.chain_fk(lambda a, l: _chain(a, l, cumulative=False))
+    assert bad.status == "failed"
+    failed = {s.name for s in bad.subtests if not s.passed}
+    assert "a joint's rotation moves all its descendants" in failed
+    assert check.chain_fk(_stub).status == "not attempted"
+
+
+def test_forward_kinematics_checker():
+    from animlib import check
+
+    assert check.forward_kinematics(_loop_fk).passed
+    rev = check.forward_kinematics(lambda p, m: _loop_fk(p, m, "reversed"))
+    assert not next(s for s in rev.subtests if s.name.startswith("order")).passed
+    prev = check.forward_kinematics(lambda p, m: _loop_fk(p, m, "previous"))
+    assert [s.passed for s in prev.subtests] == [True, True, False]  # only the tree catches it
+    assert check.forward_kinematics(_stub).status == "not attempted"

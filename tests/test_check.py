@@ -547,3 +547,43 @@ def test_nan_on_a_t_grid_names_the_t():
 def test_not_attempted_card_lists_what_will_be_checked():
     text = str(check.slerp(stub))
     assert "it will check:" in text and "constant angular speed" in text
+
+
+def test_the_docstring_recipe_works_as_written():
+    import re as _re
+
+    doc = check.__doc__
+    block = doc.split("You need a reference")[1].split("Then ``check.hermite_basis")[0]
+    code = "\n".join(line[4:] for line in block.split("::", 1)[1].splitlines())
+    check.available()                    # load every topic first, then swap the name
+    saved = dict(check.registry)
+    check.registry.pop("hermite_basis", None)
+    ns = {"__name__": "recipe"}
+    try:
+        exec(compile(code, "recipe", "exec"), ns)  # noqa: S102
+        assert check.registry["hermite_basis"] is ns["hermite_basis"]
+    finally:
+        check.registry.clear()
+        check.registry.update(saved)
+    from animlib import curves
+
+    assert ns["hermite_basis"](curves.hermite_basis).passed
+    r = ns["hermite_basis"](lambda t: curves.hermite_basis(t)[::-1])
+    assert r.status == "failed" and r.figure is not None
+    assert _re.search(r"F0\.\.F3 on a t grid: worst error", str(r))
+
+
+def test_a_name_taken_by_another_module_is_refused():
+    def stub_fn(fn):
+        """A clash."""
+
+    stub_fn.__module__ = "somebody.else"
+    with pytest.raises(ValueError, match="check.mul is already defined in animlib.check"):
+        check.checker(reference=quat.mul, subtests=[], name="mul")(stub_fn)
+    assert check.registry["mul"].__module__ == "animlib.check.quaternion"
+
+
+def test_point_metrics():
+    assert metrics.distance(np.array([[3.0, 4.0], [0, 0]]), np.zeros((2, 2))).tolist() == [5, 0]
+    v = metrics.limit_violation([-2.0, 0.0, 3.0], -1.0, 2.0)
+    assert v.tolist() == [1.0, 0.0, 1.0]

@@ -71,8 +71,9 @@ You need a reference (the library function), a seeded case generator, a metric
 Then ``check.hermite_basis(my_basis)`` works. A metric is any function
 ``(out, ref, case) -> float or array`` (the maximum is taken; NaN counts as
 infinite) with an optional ``unit`` attribute; ready ones: ``rotation_angle``
-(q ≡ −q), ``unit_norm``, ``close``, ``relative``, ``matrix_rotation_angle``, and
-the array helpers ``angle_error``, ``norm_error``, ``abs_error``. A
+(q ≡ −q), ``unit_norm``, ``close``, ``relative``, ``distance`` (points),
+``matrix_rotation_angle``, and the array helpers ``angle_error``,
+``norm_error``, ``abs_error``, ``limit_violation`` (e.g. joint limits). A
 :class:`SubTest` can also take ``call=(fn, case) -> output`` to call the
 function differently (e.g. once per ``t`` of a grid, stacking the outputs),
 ``shape=`` for the expected output shape (default: the reference's), and a
@@ -82,7 +83,10 @@ after what it checks, so the classic wrong answer fails under a telling name
 factories: ``pictures.series`` (1D against a parameter), ``pictures.points_2d``
 (2D points), ``pictures.frames_3d`` (arrows per case, pyvista off-screen); each
 draws the reference as a grey ghost, yours coloured by error (green = within
-tolerance, red = far off) and marks the worst case. Keep a checker call under
+tolerance, red = far off) and marks the worst case. For a custom picture, take
+``pictures.new_figure``, ``pictures.pick`` and ``pictures.error_colour``.
+Checker names are global: a name already taken by another topic module is a
+``ValueError`` at import. Keep a checker call under
 ~2 s including the picture; pictures are only built when displayed.
 
 Each call of the student's function is limited to ``time_limit`` seconds

@@ -620,6 +620,10 @@ def checker(*, reference: Callable, subtests: Sequence[SubTest],
 
     def wrap(stub: Callable) -> Callable:
         cname = name or stub.__name__
+        old = registry.get(cname)
+        if old is not None and old.__module__ != stub.__module__:
+            raise ValueError(f"name: check.{cname} is already defined in {old.__module__}; "
+                             f"choose another name for the checker in {stub.__module__}")
 
         @functools.wraps(stub)
         def run_checker(fn: Callable) -> CheckResult:

@@ -13,6 +13,8 @@ __all__ = [
     "angle_error",
     "norm_error",
     "abs_error",
+    "distance",
+    "limit_violation",
     "rotation_angle",
     "unit_norm",
     "close",
@@ -65,6 +67,13 @@ def abs_error(a, b) -> np.ndarray:
     return np.abs(np.asarray(a, dtype=float) - np.asarray(b, dtype=float))
 
 
+def limit_violation(x, lo, hi) -> np.ndarray:
+    """How far ``x`` lies outside ``[lo, hi]`` (0 inside), element-wise; e.g. joint limits."""
+    x = np.asarray(x, dtype=float)
+    return np.maximum(np.maximum(np.asarray(lo, dtype=float) - x,
+                                 x - np.asarray(hi, dtype=float)), 0.0)
+
+
 # -- metrics (out, ref, case) -> error ------------------------------------------------
 
 @with_unit("rad")
@@ -77,6 +86,12 @@ def rotation_angle(out, ref, case=None):
 def unit_norm(out, ref=None, case=None):
     """How far the student's quaternions are from unit length: ``| |out| − 1 |``."""
     return norm_error(out)
+
+
+@with_unit("")
+def distance(out, ref, case=None):
+    """Euclidean distance between points along the last axis (positions, vertices, IK ends)."""
+    return np.linalg.norm(np.asarray(out, dtype=float) - np.asarray(ref, dtype=float), axis=-1)
 
 
 @with_unit("")

@@ -23,7 +23,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["error_colour", "pick", "series", "points_2d", "frames_3d", "GHOST"]
+__all__ = ["error_colour", "pick", "new_figure", "series", "points_2d", "frames_3d", "GHOST"]
 
 #: Colour of the reference ("ghost") drawing.
 GHOST = (0.62, 0.62, 0.62)
@@ -79,10 +79,15 @@ def _tol(result, rec) -> float:
     return 0.0
 
 
-def _new_figure(w: float, h: float):
+def new_figure(w: float, h: float):
+    """A matplotlib :class:`~matplotlib.figure.Figure` of ``w × h`` inches, not attached to
+    pyplot (so it never shows up by itself in a notebook), for custom pictures."""
     from matplotlib.figure import Figure
 
     return Figure(figsize=(w, h), dpi=80, layout="constrained")
+
+
+_new_figure = new_figure
 
 
 def _short(label: str, n: int = 38) -> str:

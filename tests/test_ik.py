@@ -437,3 +437,72 @@ def test_bad_input_raises_value_error():
         ik.ccd(sk, [0.4, 1.2, 0.3])
     with pytest.raises(ValueError, match="chain: expected"):
         ik.ccd("arm", [0.4, 1.2, 0.3])
+
+
+# ---------------------------------------------------------------- checkers
+
+def good_ccd(pivot, axis, effector, target, angle, lower, upper):
+    u, w = effector - pivot, target - pivot
+    u = u - (u @ axis) * axis
+    w = w - (w @ axis) * axis
+    return float(np.clip(angle + np.arctan2(axis @ np.cross(u, w), u @ w), lower, upper))
+
+
+def ccd_unclamped(pivot, axis, effector, target, angle, lower, upper):
+    u, w = effector - pivot, target - pivot
+    u = u - (u @ axis) * axis
+    w = w - (w @ axis) * axis
+    return float(angle + np.arctan2(axis @ np.cross(u, w), u @ w))
+
+
+def ccd_unsigned(pivot, axis, effector, target, angle, lower, upper):
+    u, w = effector - pivot, target - pivot
+    c = (u @ w) / np.linalg.norm(u) / np.linalg.norm(w)
+    return float(np.clip(angle + np.arccos(np.clip(c, -1, 1)), lower, upper))
+
+
+def good_two_bone(l1, l2, target):
+    d = np.hypot(*target)
+    c2 = np.clip((d * d - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1, 1)
+    t2 = np.arccos(c2)
+    t1 = np.arctan2(target[1], target[0]) - np.arctan2(l2 * np.sin(t2), l1 + l2 * np.cos(t2))
+    return np.array([t1, t2])
+
+
+def two_bone_no_clip(l1, l2, target):
+    d = np.hypot(*target)
+    t2 = np.arccos((d * d - l1 * l1 - l2 * l2) / (2 * l1 * l2))
+    t1 = np.arctan2(target[1], target[0]) - np.arctan2(l2 * np.sin(t2), l1 + l2 * np.cos(t2))
+    return np.array([t1, t2])
+
+
+def two_bone_elbow_other_way(l1, l2, target):
+    t1, t2 = good_two_bone(l1, l2, target)
+    t1 = 2 * np.arctan2(target[1], target[0]) - t1
+    return np.array([t1, -t2])
+
+
+def test_checkers_pass_right_answers_and_name_the_wrong_ones():
+    from animlib import check
+
+    r = check.ccd_update(good_ccd)
+    assert r.passed, str(r)
+    r = check.ccd_update(ccd_unclamped)
+    assert not r.passed and "stays within the joint limits" in r.failed
+    assert "turns the effector towards the target" not in r.failed
+    r = check.ccd_update(ccd_unsigned)
+    assert not r.passed and "turns the effector towards the target" in r.failed
+
+    r = check.two_bone_2d(good_two_bone)
+    assert r.passed, str(r)
+    r = check.two_bone_2d(two_bone_no_clip)
+    assert not r.passed and "out of reach: stretched towards the target" in r.failed
+    assert "reaches reachable targets" not in r.failed
+    r = check.two_bone_2d(two_bone_elbow_other_way)
+    assert r.failed == ["elbow limit 0 ≤ θ2 ≤ π"], str(r)
+
+    def stub(*args):
+        raise NotImplementedError
+    assert check.ccd_update(stub).status == "not attempted"
+    assert check.two_bone_2d(stub).status == "not attempted"
+    assert check.two_bone_2d(good_two_bone).figure is not None

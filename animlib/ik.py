@@ -1166,7 +1166,10 @@ def two_bone(root, target=None, pole=None, *, mid=None, end=None, pose=None,
         Returns a :class:`TwoBoneResult` with world delta rotations.
     ``two_bone(skeleton, target, pole, end="l_wrist", pose=pose)``
         The limb is the end joint, its parent and grand-parent. Returns a
-        :class:`TwoBoneResult` with ``.pose`` (the whole pose, two rotations changed).
+        :class:`TwoBoneResult` with ``.pose`` (the whole pose, two rotations
+        changed). The pose may carry frame axes (a sampled clip, ``(F, J, …)``);
+        ``target`` and ``pole`` then broadcast against them and all frames are
+        solved in one call.
 
     Parameters
     ----------
@@ -1209,39 +1212,45 @@ def two_bone(root, target=None, pole=None, *, mid=None, end=None, pose=None,
 
 def _two_bone_skeleton(skeleton, target, pole, end, pose, root_transform, soft, tol):
     from animlib import quaternion as quat
-    from animlib.skeleton import forward_kinematics
+    from animlib.skeleton import Pose, forward_kinematics
 
     if end is None:
         raise ValueError("end: the end joint of the limb is required with a skeleton")
     pose = skeleton.bind if pose is None else pose
+    if not isinstance(pose, Pose):
+        raise ValueError(f"pose: expected a Pose, got {type(pose).__name__}")
     idx = skeleton.chain(end)
     if idx.size < 3:
         raise ValueError(f"end: joint {end!r} needs a parent and a grand-parent for two-bone IK")
     ia, ib, ic = (int(i) for i in idx[-3:])
-    model = forward_kinematics(skeleton, pose, root_transform)
-    a, b, c = model[ia, :3, 3], model[ib, :3, 3], model[ic, :3, 3]
+    model = forward_kinematics(skeleton, pose, root_transform)      # (..., J, 4, 4)
+    a, b, c = model[..., ia, :3, 3], model[..., ib, :3, 3], model[..., ic, :3, 3]
     res = two_bone(a, target, pole, mid=b, end=c, soft=soft, tol=tol)
-    if res.mid.ndim != 1:
-        raise ValueError("target: a skeleton call solves one target (shape (3,))")
+    lead = res.mid.shape[:-1]
+    if lead != pose.shape:
+        raise ValueError(f"target: shape {np.shape(target)} does not match the pose's frames "
+                         f"{pose.shape}")
     pa = int(skeleton.parents[ia])
-    Wp = model[pa, :3, :3] if pa >= 0 else (
-        np.eye(3) if root_transform is None else np.asarray(root_transform)[:3, :3])
-    Wa, Wb = model[ia, :3, :3], model[ib, :3, :3]
+    if pa >= 0:
+        Wp = model[..., pa, :3, :3]
+    elif root_transform is not None:
+        Wp = np.broadcast_to(np.asarray(root_transform, dtype=float)[..., :3, :3], lead + (3, 3))
+    else:
+        Wp = np.broadcast_to(np.eye(3), lead + (3, 3))
+    Wa, Wb = model[..., ia, :3, :3], model[..., ib, :3, :3]
     Wa_new = res.root_rotation @ Wa
     Wb_new = res.root_rotation @ res.mid_rotation @ Wb
-    # local = parent⁻¹ · world (rotation part; uniform scale of the parents cancels)
-    la = np.linalg.solve(Wp, Wa_new)
-    lb = np.linalg.solve(Wa_new, Wb_new)
-    la = la * (pose.scale[ia, 0])
-    lb = lb * (pose.scale[ib, 0])
-    q = quat.from_matrix(np.stack([_orthonormal(la), _orthonormal(lb)]))
-    old = pose.rotation[[ia, ib]]
+    # local = parent⁻¹ · world; the (uniform) scales are divided out by orthonormalising
+    la = _orthonormal(np.linalg.solve(Wp, Wa_new))
+    lb = _orthonormal(np.linalg.solve(Wa_new, Wb_new))
+    q = quat.from_matrix(np.stack([la, lb], axis=-3))                 # (..., 2, 4)
+    old = pose.rotation[..., [ia, ib], :]
     q = np.where((_dot(q, old) < 0)[..., None], -q, q)
     rot = pose.rotation.copy()
-    rot[ia], rot[ib] = q[0], q[1]
+    rot[..., ia, :], rot[..., ib, :] = q[..., 0, :], q[..., 1, :]
     res.pose = pose.replace(rotation=rot)
     res.converged = res.reached
-    res.iterations = np.zeros((), dtype=np.int64)
+    res.iterations = np.zeros(lead, dtype=np.int64)
     return res
 
 

@@ -506,3 +506,19 @@ def test_checkers_pass_right_answers_and_name_the_wrong_ones():
     assert check.ccd_update(stub).status == "not attempted"
     assert check.two_bone_2d(stub).status == "not attempted"
     assert check.two_bone_2d(good_two_bone).figure is not None
+
+
+def test_two_bone_on_a_clip_solves_all_frames_at_once():
+    from animlib import models
+
+    sk = models.humanoid()
+    clip = models.walk()
+    frames = clip.sample(np.linspace(0.0, clip.duration, 12), sk)
+    handle = np.array([0.35, 1.1, 0.3])
+    r = ik.two_bone(sk, handle, handle + [0.0, -1.0, -0.5], end="l_wrist", pose=frames)
+    m = forward_kinematics(sk, r.pose)
+    assert m.shape[0] == 12 and r.reached.all()
+    assert np.abs(m[:, sk.index("l_wrist"), :3, 3] - handle).max() <= 1e-9
+    other = [j for j in range(sk.n_joints) if j not in (sk.index("l_shoulder"),
+                                                        sk.index("l_elbow"))]
+    assert np.allclose(r.pose.rotation[:, other], frames.rotation[:, other])

@@ -223,7 +223,9 @@ def transform_point(dq, p) -> np.ndarray:
     p = as_float_array(p, "p", trailing=(3,))
     r, d = dq[..., :4], dq[..., 4:]
     t = 2.0 * _hamilton(d, quat.conj(r))[..., 1:]
-    return quat.rotate(r, p) + t
+    w, c = r[..., :1], r[..., 1:]
+    # v' = v + 2 c × (c × v + w v)   (unit r)
+    return p + 2.0 * np.cross(c, np.cross(c, p) + w * p) + t
 
 
 def blend(dq, weights, *, shortest: bool = True, axis: int = -2) -> np.ndarray:

@@ -102,7 +102,7 @@ def test_synthetic_file_mesh_skin_and_clips(tmp_path):
     # the tip vertex (all on joint 1) turns about the joint at (0, 1.5, 0) at t = 1
     pal = m.palette(m.sample("bend", 1.0))
     v = sk.lbs(m.mesh.vertices, m.mesh.joints, m.mesh.weights, pal)
-    expect = quat.rotate(q[1], np.array([0.5, 1.0, 0])) + [0, 1.5, 0]
+    expect = quat.to_matrix(q[1]) @ [0.5, 1.0, 0] + [0, 1.5, 0]
     np.testing.assert_allclose(v[3], expect, atol=1e-6)
     # raw channels are kept with their interpolation
     ch = {c.path: c for c in m.channels["bend"]}

@@ -25,9 +25,11 @@ neither ``DISPLAY`` nor ``WAYLAND_DISPLAY`` is present.
 """
 from __future__ import annotations
 
+import asyncio
 import io
 import os
 import sys
+import threading
 from typing import Callable, Mapping
 
 import numpy as np
@@ -220,6 +222,17 @@ class SliderView:
                  sliders: Mapping[str, object], *, jupyter_backend: str | None = None):
         import ipywidgets as widgets
 
+        # VTK's OpenGL context belongs to the thread that made it.  JupyterLab may
+        # deliver widget messages on a kernel *subshell* thread (ipykernel >= 7);
+        # rendering there corrupts the picture and can kill the kernel.  So slider
+        # changes from another thread are handed to this thread's event loop.
+        self._thread = threading.get_ident()
+        try:
+            self._loop = asyncio.get_running_loop()
+        except RuntimeError:
+            self._loop = None
+        self._pending = False
+        self._lock = threading.Lock()
         self.plotter = plotter
         self._update = update
         self.sliders = dict(sliders)
@@ -237,7 +250,8 @@ class SliderView:
                 self.backend, view = "static", None
         self.image = screenshot(plotter)
         if view is None:
-            view = widgets.Image(value=to_png(self.image), format="png")
+            view = widgets.Image(value=to_png(self.image), format="png",
+                                 width=int(self.image.shape[1]))
         self._view = view
         for w in self.sliders.values():
             w.observe(self._on_change, names="value")
@@ -253,6 +267,25 @@ class SliderView:
         self.label.value = "" if text is None else str(text)
 
     def _on_change(self, _change=None) -> None:
+        if threading.get_ident() != self._thread and self._loop is not None \
+                and not self._loop.is_closed():
+            with self._lock:                 # coalesce a burst of key presses
+                if self._pending:
+                    return
+                self._pending = True
+            self._loop.call_soon_threadsafe(self._scheduled_refresh)
+            return
+        self._refresh()
+
+    def _scheduled_refresh(self) -> None:
+        with self._lock:
+            self._pending = False
+        try:
+            self._refresh()
+        except Exception as exc:  # a loop callback has nobody to raise to: show it
+            self.label.value = f"<b>update failed: {type(exc).__name__}: {exc}</b>"
+
+    def _refresh(self) -> None:
         self._run_update()
         self.image = screenshot(self.plotter)
         if self._viewer is not None:
@@ -279,7 +312,7 @@ class SliderView:
         finally:
             for w in self.sliders.values():
                 w.observe(self._on_change, names="value")
-        self._on_change()
+        self._refresh()
         return self.image
 
     def _repr_mimebundle_(self, **kwargs):

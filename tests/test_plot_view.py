@@ -190,6 +190,42 @@ def test_slider_view_updates_picture_and_label():
     p.close()
 
 
+def test_slider_change_from_another_thread_renders_on_the_creating_thread():
+    # JupyterLab can deliver widget messages on a kernel subshell thread; VTK must
+    # still render on the thread (and event loop) that made the plotter.
+    import asyncio
+    import threading
+
+    import ipywidgets as widgets
+
+    threads = []
+
+    async def scenario():
+        p = view.rotated_object(window_size=SIZE)
+
+        def update(p, degrees):
+            threads.append(threading.get_ident())
+            view.set_rotation(p, quat.from_axis_angle([0, 0, 1], np.radians(degrees)))
+
+        sv = view.SliderView(p, update, {"degrees": widgets.FloatSlider(value=0, max=180)},
+                             jupyter_backend="static")
+        first = sv.image.copy()
+        worker = threading.Thread(target=lambda: setattr(sv.sliders["degrees"], "value", 90))
+        worker.start()
+        worker.join()
+        assert len(threads) == 1                      # not rendered on the worker thread
+        for _ in range(100):
+            await asyncio.sleep(0.01)
+            if len(threads) == 2:
+                break
+        p.close()
+        return first, sv.image
+
+    first, later = asyncio.run(scenario())
+    assert threads == [threading.get_ident()] * 2
+    assert _diff(first, later) > 1.0
+
+
 def test_rotation_explorer_sliders_and_zero_axis():
     ex = view.rotation_explorer(axis=(0, 0, 1), angle=0.0, window_size=SIZE,
                                 jupyter_backend="static")

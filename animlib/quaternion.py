@@ -62,11 +62,29 @@ EULER_ORDERS = ("xyz", "xzy", "yxz", "yzx", "zxy", "zyx",
 # --------------------------------------------------------------------------- validation
 # Fast paths: one vectorised test, and the shared helpers only build the message.
 
-def _arr(x, name: str, trailing: tuple | None = (4,)) -> np.ndarray:
+def _arr(x, name: str, trailing: tuple | None = (4,), finite: bool = True) -> np.ndarray:
     a = as_float_array(x, name, trailing=trailing, finite=False)
-    if not np.isfinite(a).all():
+    if finite and not np.isfinite(a).all():
         check_finite(a, name)
     return a
+
+
+def _check_result(out: np.ndarray, inputs: dict) -> np.ndarray:
+    """Reject non-finite input by looking at the output once.
+
+    For the products used here a NaN or infinity in any input reaches the
+    output (``inf * 0`` is NaN), so one ``sum`` of the result replaces a
+    per-input scan. Only when it is not finite are the inputs scanned, to name
+    the offending element; finite inputs with a non-finite result overflowed.
+    """
+    if np.isfinite(out.sum()):
+        return out
+    for name, a in inputs.items():
+        check_finite(a, name)
+    if not np.isfinite(out).all():
+        raise ValueError(f"{', '.join(inputs)}: the result overflows float64 "
+                         f"(inputs are finite but too large)")
+    return out
 
 
 def _sqnorm(q: np.ndarray) -> np.ndarray:
@@ -77,7 +95,9 @@ def _require_unit(q: np.ndarray, name: str, n2: np.ndarray | None = None) -> Non
     if n2 is None:
         n2 = _sqnorm(q)
     lo, hi = (1.0 - UNIT_TOLERANCE) ** 2, (1.0 + UNIT_TOLERANCE) ** 2
-    if ((n2 < lo) | (n2 > hi)).any():
+    # written so that NaN fails too: one pass checks both finiteness and norm
+    if not ((n2 >= lo) & (n2 <= hi)).all():
+        check_finite(q, name)
         check_unit(q, name)
 
 
@@ -126,16 +146,28 @@ def dot(p, q) -> np.ndarray:
 
 
 def _mul(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    shape = np.broadcast_shapes(p.shape, q.shape)
-    out = np.empty(shape)
-    w1, x1, y1, z1 = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
-    w2, x2, y2, z2 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    # (r1 r2 - v1.v2,  r1 v2 + r2 v1 + v1 x v2)
-    out[..., 0] = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
-    out[..., 1] = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
-    out[..., 2] = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
-    out[..., 3] = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
-    return out
+    # Hamilton product through the Cayley-Dickson form q = a + b j with complex
+    # a = w + x i, b = y + z i (j c = conj(c) j):
+    #   (a + b j)(c + d j) = (a c - b conj(d)) + (a d + b conj(c)) j.
+    # Viewing (..., 4) floats as (..., 2) complex halves the number of array passes
+    # compared with the 16 real products (same arithmetic, fewer temporaries).
+    pc = np.ascontiguousarray(p).view(np.complex128)
+    qc = np.ascontiguousarray(q).view(np.complex128)
+    a, b = pc[..., 0], pc[..., 1]
+    c, d = qc[..., 0], qc[..., 1]
+    shape = np.broadcast_shapes(a.shape, c.shape)
+    out = np.empty(shape + (2,), dtype=np.complex128)
+    tmp = np.empty(shape, dtype=np.complex128)
+    o0, o1 = out[..., 0], out[..., 1]
+    np.multiply(a, c, out=o0)
+    np.conjugate(d, out=tmp)
+    tmp *= b
+    o0 -= tmp
+    np.multiply(a, d, out=o1)
+    np.conjugate(c, out=tmp)
+    tmp *= b
+    o1 += tmp
+    return out.view(np.float64)
 
 
 def mul(p, q) -> np.ndarray:
@@ -155,7 +187,8 @@ def mul(p, q) -> np.ndarray:
     -------
     ndarray, shape (..., 4)
     """
-    return _mul(_arr(p, "p"), _arr(q, "q"))
+    p, q = _arr(p, "p", finite=False), _arr(q, "q", finite=False)
+    return _check_result(_mul(p, q), {"p": p, "q": q})
 
 
 def conj(q) -> np.ndarray:
@@ -244,7 +277,7 @@ def to_axis_angle(q):
     The angle is ``2 atan2(|v|, |w|)``, accurate for small and for near-π angles
     (unlike ``2 acos(w)``).
     """
-    q = _arr(q, "q")
+    q = _arr(q, "q", finite=False)
     _require_unit(q, "q")
     v = q[..., 1:] * np.where(q[..., :1] < 0, -1.0, 1.0)
     s = np.sqrt(_sqnorm(v))
@@ -257,10 +290,35 @@ def to_axis_angle(q):
 # --------------------------------------------------------------------------- rotating vectors
 
 def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    w = q[..., 0:1]
-    u = q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    # v' = v + 2 (w t + u x t),  t = u x v,  q = (w, u); component arithmetic into
+    # preallocated buffers (fewer passes and allocations than np.cross).
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
+    shape = np.broadcast_shapes(w.shape, vx.shape)
+    buf = np.empty((4,) + shape)
+    tx, ty, tz, tmp = buf[0, ...], buf[1, ...], buf[2, ...], buf[3, ...]
+    mul = np.multiply
+    mul(y, vz, out=tx)
+    mul(z, vy, out=tmp)
+    tx -= tmp
+    mul(z, vx, out=ty)
+    mul(x, vz, out=tmp)
+    ty -= tmp
+    mul(x, vy, out=tz)
+    mul(y, vx, out=tmp)
+    tz -= tmp
+    out = np.empty(shape + (3,))
+    for o, a, b, c, d, e in ((out[..., 0], tx, y, tz, z, ty),
+                             (out[..., 1], ty, z, tx, x, tz),
+                             (out[..., 2], tz, x, ty, y, tx)):   # the 3 components
+        mul(w, a, out=o)
+        mul(b, c, out=tmp)
+        o += tmp
+        mul(d, e, out=tmp)
+        o -= tmp
+    out *= 2.0
+    out += v
+    return out
 
 
 def rotate(q, v) -> np.ndarray:
@@ -281,10 +339,10 @@ def rotate(q, v) -> np.ndarray:
     -------
     ndarray, shape (..., 3)
     """
-    q = _arr(q, "q")
-    v = _arr(v, "v", (3,))
+    q = _arr(q, "q", finite=False)
+    v = _arr(v, "v", (3,), finite=False)
     _require_unit(q, "q")
-    return _rotate(q, v)
+    return _check_result(_rotate(q, v), {"v": v})
 
 
 def rotate_sandwich(q, v) -> np.ndarray:
@@ -293,7 +351,7 @@ def rotate_sandwich(q, v) -> np.ndarray:
     Same arguments and result as :func:`rotate`; kept for teaching and as a
     second implementation in the tests.
     """
-    q = _arr(q, "q")
+    q = _arr(q, "q", finite=False)
     v = _arr(v, "v", (3,))
     _require_unit(q, "q")
     pv = np.zeros(v.shape[:-1] + (4,))
@@ -322,7 +380,7 @@ def to_matrix(q) -> np.ndarray:
     -------
     ndarray, shape (..., 3, 3)
     """
-    q = _arr(q, "q")
+    q = _arr(q, "q", finite=False)
     _require_unit(q, "q")
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     x2, y2, z2 = 2.0 * x, 2.0 * y, 2.0 * z
@@ -466,7 +524,7 @@ def to_euler(q, order: str = "xyz", extrinsic: bool = False) -> np.ndarray:
         reproduced; the angles are not unique there.
     """
     i, j, k = _parse_order(order)
-    q = _arr(q, "q")
+    q = _arr(q, "q", finite=False)
     _require_unit(q, "q")
     if not extrinsic:            # R_i R_j R_k intrinsic == extrinsic sequence k, j, i
         i, k = k, i
@@ -549,7 +607,7 @@ def nlerp(p, q, t, shortest: bool = True) -> np.ndarray:
         With ``shortest=False`` if the chord passes through zero (``q = -p`` at
         ``t = 1/2``).
     """
-    p, q, t = _arr(p, "p"), _arr(q, "q"), _t_array(t)
+    p, q, t = _arr(p, "p", finite=False), _arr(q, "q", finite=False), _t_array(t)
     _require_unit(p, "p")
     _require_unit(q, "q")
     r = lerp(p, q, t, shortest=shortest)
@@ -586,51 +644,53 @@ def slerp(p, q, t, shortest: bool = True) -> np.ndarray:
 
     Notes
     -----
-    θ is computed as ``2 atan2(|p - q|, |p + q|)``, accurate for nearly equal
-    inputs (``acos`` is not); for ``θ = 0`` the weights are ``1 - t, t``. With
-    ``shortest=False`` and near-antipodal inputs (θ within 1e-6 of π) the arc is
-    taken from ``p`` towards the component of ``q`` orthogonal to ``p`` (any
-    orthogonal direction for exact antipodes, all of which are valid arcs).
+    The shortest-path flip is folded into the weight of ``q``. θ is
+    ``acos(|dot|)``: its rounding error near θ = 0 is large relative to θ but
+    enters the weights only at second order, so the result stays within a few
+    ulps; for θ = 0 (also when the dot rounds to 1) the weights are ``1 - t, t``.
+    With ``shortest=False`` and near-antipodal inputs (θ within 1e-6 of π), where
+    the sine weights would cancel, the arc is built from ``p`` and the unit
+    direction of ``q``'s component orthogonal to ``p`` (for exact antipodes any
+    orthogonal direction: every such great half-circle is a valid answer).
     """
-    p, q, t = _arr(p, "p"), _arr(q, "q"), _t_array(t)
+    p, q, t = _arr(p, "p", finite=False), _arr(q, "q", finite=False), _t_array(t)
     _require_unit(p, "p")
     _require_unit(q, "q")
-    pb, qb = np.broadcast_arrays(p, q)
+    d = np.einsum("...i,...i->...", *np.broadcast_arrays(p, q))
     if shortest:
-        d = np.einsum("...i,...i->...", pb, qb)
-        q = np.where((d < 0)[..., None], -qb, qb)
-    diff = pb - q
-    summ = pb + q
-    theta = 2.0 * np.arctan2(np.sqrt(_sqnorm(diff)), np.sqrt(_sqnorm(summ)))
+        sign = np.where(d < 0, -1.0, 1.0)
+        d = np.abs(d)
+    theta = np.arccos(np.clip(d, -1.0, 1.0))
     s = np.sin(theta)
-    tt = t[..., None]
     zero = s == 0.0
-    s_safe = np.where(zero, 1.0, s)
-    th = theta[..., None]
-    wa = np.sin((1.0 - tt) * th) / s_safe[..., None]
-    wb = np.sin(tt * th) / s_safe[..., None]
+    s = np.where(zero, 1.0, s)
+    wa = np.sin((1.0 - t) * theta) / s         # divide (not * 1/s): exact 1 at the ends
+    wb = np.sin(t * theta) / s
     if zero.any():
-        z = zero[..., None]
-        wa = np.where(z, 1.0 - tt, wa)
-        wb = np.where(z, tt, wb)
-    out = wa * p + wb * q
+        wa = np.where(zero, 1.0 - t, wa)
+        wb = np.where(zero, t, wb)
+    if shortest:
+        wb = wb * sign
+    out = wa[..., None] * p
+    out += wb[..., None] * q
     if not shortest:
         anti = theta > np.pi - 1e-6
         if anti.any():
-            out = _slerp_antipodal(pb, q, t, theta, anti, out)
+            out = _slerp_antipodal(p, q, t, anti, out)
     return out
 
 
-def _slerp_antipodal(p, q, t, theta, anti, out):
-    # Near q = -p the sine weights cancel catastrophically; use the orthonormal
-    # pair (p, u) instead: slerp = cos(tθ) p + sin(tθ) u.
+def _slerp_antipodal(p, q, t, anti, out):
+    # Near q = -p: slerp = cos(t θ) p + sin(t θ) u with u the unit direction of
+    # q - (p.q) p, computed as e - (p.e) p with e = q + p (no cancellation), and
+    # θ = 2 atan2(|p - q|, |p + q|), accurate near π.
     shape = out.shape
-    p, q = np.broadcast_to(p, shape), np.broadcast_to(q, shape)
-    tb = np.broadcast_to(t, shape[:-1])
-    th = np.broadcast_to(theta, shape[:-1])
     m = np.broadcast_to(anti, shape[:-1])
-    ps, qs, ts, ths = p[m], q[m], tb[m], th[m]
-    e = qs + ps                                   # q - (p.q) p  ==  e - (p.e) p
+    ps = np.broadcast_to(p, shape)[m]
+    qs = np.broadcast_to(q, shape)[m]
+    ts = np.broadcast_to(t, shape[:-1])[m]
+    e = qs + ps
+    ths = 2.0 * np.arctan2(np.sqrt(_sqnorm(qs - ps)), np.sqrt(_sqnorm(e)))
     u = e - np.einsum("...i,...i->...", ps, e)[..., None] * ps
     un = np.sqrt(_sqnorm(u))
     small = un < 1e-300
@@ -639,7 +699,8 @@ def _slerp_antipodal(p, q, t, theta, anti, out):
     ths = np.where(small, np.pi, ths)
     r = np.cos(ts * ths)[:, None] * ps + np.sin(ts * ths)[:, None] * u
     r = np.where((ts == 1.0)[:, None], qs, r)
-    out = np.array(out, copy=True)
+    r = np.where((ts == 0.0)[:, None], ps, r)
+    out = np.array(np.broadcast_to(out, shape), copy=True)
     out[m] = r
     return out
 
@@ -705,7 +766,7 @@ def to_rotation_vector(q) -> np.ndarray:
 
     ``q`` and ``-q`` give the same vector (the one with ``w >= 0`` is used).
     """
-    q = _arr(q, "q")
+    q = _arr(q, "q", finite=False)
     _require_unit(q, "q")
     q = np.where(q[..., :1] < 0, -q, q)
     return 2.0 * log(q)[..., 1:]

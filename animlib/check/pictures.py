@@ -189,7 +189,45 @@ def points_2d(extract: Callable, *, title: str = "", n: int = 4,
     return picture
 
 
-def _pyvista_arrows(items, spacing: float, height: int = 220) -> np.ndarray:
+_ARROW_TEMPLATES: dict = {}
+
+
+def _arrow_template(tip_radius: float, shaft_radius: float):
+    """Points ``(n, 3)`` and triangles ``(m, 3)`` of a unit arrow along +x (cached)."""
+    key = (tip_radius, shaft_radius)
+    if key not in _ARROW_TEMPLATES:
+        import pyvista as pv
+
+        a = pv.Arrow(start=(0, 0, 0), direction=(1, 0, 0), tip_radius=tip_radius,
+                     shaft_radius=shaft_radius, tip_resolution=12,
+                     shaft_resolution=12).triangulate()
+        _ARROW_TEMPLATES[key] = (np.asarray(a.points, dtype=float),
+                                 np.asarray(a.faces).reshape(-1, 4)[:, 1:])
+    return _ARROW_TEMPLATES[key]
+
+
+def _arrows_mesh(origins, dirs, tip_radius: float, shaft_radius: float):
+    """One PolyData with an arrow from each origin along each direction (length = |d|)."""
+    import pyvista as pv
+
+    pts, tris = _arrow_template(tip_radius, shaft_radius)
+    o = np.asarray(origins, dtype=float).reshape(-1, 3)
+    d = np.asarray(dirs, dtype=float).reshape(-1, 3)
+    length = np.linalg.norm(d, axis=-1)
+    e1 = d / length[:, None]
+    helper = np.where(np.abs(e1[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
+    e2 = np.cross(e1, helper)
+    e2 /= np.linalg.norm(e2, axis=-1, keepdims=True)
+    e3 = np.cross(e1, e2)
+    rot = np.stack([e1, e2, e3], axis=-1)                       # columns: x -> e1
+    world = o[:, None, :] + length[:, None, None] * np.einsum("kij,nj->kni", rot, pts)
+    k, n = len(o), len(pts)
+    faces = tris[None] + (n * np.arange(k))[:, None, None]
+    cells = np.concatenate([np.full((k * len(tris), 1), 3), faces.reshape(-1, 3)], axis=1)
+    return pv.PolyData(world.reshape(-1, 3), cells.ravel())
+
+
+def _pyvista_arrows(items, spacing: float, height: int = 200) -> np.ndarray:
     """Render ``items`` = [(ref_dirs, out_dirs, colour, is_worst)] side by side; RGB array."""
     import pyvista as pv
 
@@ -197,30 +235,30 @@ def _pyvista_arrows(items, spacing: float, height: int = 220) -> np.ndarray:
     pl = pv.Plotter(off_screen=True, window_size=[width, height])
     try:
         pl.set_background("white")
-        ghosts, worst_rings = [], []
-        coloured: dict[tuple, list] = {}
+        ghost_o, ghost_d, rings, dots = [], [], [], []
+        coloured: dict[tuple, tuple[list, list]] = {}
         for i, (ref_dirs, out_dirs, colour, is_worst) in enumerate(items):
             o = np.array([i * spacing, 0.0, 0.0])
+            dots.append(o)
             for d in ref_dirs:
-                L = float(np.linalg.norm(d))
-                if L > 1e-12:
-                    ghosts.append(pv.Arrow(start=o, direction=d, scale=L, tip_radius=0.12,
-                                           shaft_radius=0.05))
+                if np.all(np.isfinite(d)) and np.linalg.norm(d) > 1e-12:
+                    ghost_o.append(o)
+                    ghost_d.append(d)
             for d in out_dirs:
                 L = float(np.linalg.norm(d))
-                if L > 1e-12 and np.all(np.isfinite(d)):
-                    coloured.setdefault(colour, []).append(
-                        pv.Arrow(start=o, direction=d, scale=min(L, 3.0), tip_radius=0.07,
-                                 shaft_radius=0.022))
-            pl.add_mesh(pv.Sphere(radius=0.06, center=o), color="black")
+                if np.all(np.isfinite(d)) and L > 1e-12:
+                    oo, dd = coloured.setdefault(colour, ([], []))
+                    oo.append(o)
+                    dd.append(d * min(1.0, 3.0 / L))
             if is_worst:
-                worst_rings.append(pv.Disc(center=o, inner=1.25, outer=1.35, normal=(0, 1, 0),
-                                           c_res=48))
-        if ghosts:
-            pl.add_mesh(pv.merge(ghosts), color=GHOST, opacity=0.45)
-        for colour, meshes in coloured.items():
-            pl.add_mesh(pv.merge(meshes), color=colour)
-        for ring in worst_rings:
+                rings.append(pv.Disc(center=o, inner=1.25, outer=1.35, normal=(0, 1, 0),
+                                     c_res=48))
+        pl.add_points(np.array(dots), color="black", point_size=6, render_points_as_spheres=True)
+        if ghost_o:
+            pl.add_mesh(_arrows_mesh(ghost_o, ghost_d, 0.12, 0.05), color=GHOST, opacity=0.45)
+        for colour, (oo, dd) in coloured.items():
+            pl.add_mesh(_arrows_mesh(oo, dd, 0.07, 0.022), color=colour)
+        for ring in rings:
             pl.add_mesh(ring, color="red")
         cx = (len(items) - 1) * spacing / 2
         pl.enable_parallel_projection()

@@ -14,6 +14,8 @@ asserts them, this module only shows them.
   ``ipywidgets.Image`` re-rendered on every change, so it works the same in
   JupyterLab, headless under nbval and in a real browser (the slider visibly
   changes the image), and ``.set(...)`` lets a lesson assert what a slider does.
+* :class:`TCBExplorer` -- tension, continuity and bias sliders per key of a
+  Kochanek-Bartels curve.
 """
 from __future__ import annotations
 
@@ -23,7 +25,9 @@ import numpy as np
 
 from ._validate import as_float_array
 
-__all__ = ["basis", "curve", "samples", "speed", "SliderFigure", "KEY_COLOR", "BASIS_COLORS"]
+__all__ = ["basis", "curve", "samples", "speed", "SliderFigure", "TCBExplorer", "tcb_explorer",
+           "KEY_COLOR",
+           "BASIS_COLORS"]
 
 KEY_COLOR = "#d62728"
 BASIS_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd")
@@ -194,3 +198,95 @@ class SliderFigure:
 
     def _repr_mimebundle_(self, **kwargs):
         return self.widget._repr_mimebundle_(**kwargs)
+
+
+class TCBExplorer(SliderFigure):
+    """Tension, continuity and bias sliders **per key** of a Kochanek-Bartels curve.
+
+    A ``key`` slider picks the key; the ``tension``, ``continuity`` and ``bias``
+    sliders then show and change that key's values (each key keeps its own).
+    The picture: the Catmull-Rom curve through the same keys as a grey ghost,
+    the KB curve in colour, the selected key with its incoming (dotted) and
+    outgoing (solid) tangents.
+
+    Parameters
+    ----------
+    points : array_like, shape (N, 2)
+        The keys.
+    closed : bool
+        A closed curve.
+
+    Attributes
+    ----------
+    tension, continuity, bias : ndarray, shape (N,)
+        The current per-key values.
+    curve : animlib.curves.KochanekBartels
+        The curve drawn last.
+    """
+
+    def __init__(self, points, *, closed=False, figsize=(6.0, 4.0), dpi=80):
+        import ipywidgets as widgets
+
+        from .curves import CatmullRom
+
+        self.points = as_float_array(points, "points", trailing=(2,))
+        n = len(self.points)
+        self.closed = bool(closed)
+        self.tension, self.continuity, self.bias = np.zeros(n), np.zeros(n), np.zeros(n)
+        self._ghost = CatmullRom(self.points, closed=closed)
+        self.curve = None
+        opts = dict(min=-1.0, max=1.0, step=0.05, value=0.0, continuous_update=True,
+                    readout_format=".2f")
+        sliders = {
+            "key": widgets.IntSlider(min=0, max=n - 1, value=min(1, n - 1), description="key"),
+            "tension": widgets.FloatSlider(description="tension", **opts),
+            "continuity": widgets.FloatSlider(description="continuity", **opts),
+            "bias": widgets.FloatSlider(description="bias", **opts),
+        }
+        self._loading = False
+        super().__init__(self._draw_tcb, sliders, figsize=figsize, dpi=dpi)
+
+    def _on_change(self, change=None):
+        if self._hold or self._loading:
+            return
+        if change is not None and change.get("owner") is self.sliders["key"]:
+            self._load_key()
+        self.redraw()
+
+    def _load_key(self):
+        k = self.sliders["key"].value
+        self._loading = True
+        try:
+            for name in ("tension", "continuity", "bias"):
+                self.sliders[name].value = float(getattr(self, name)[k])
+        finally:
+            self._loading = False
+
+    def set(self, **values):
+        """Move sliders as a user would (``key`` first), redraw, return the RGB pixels."""
+        if "key" in values:
+            self.sliders["key"].value = values.pop("key")   # loads that key's values
+        return super().set(**values)
+
+    def _draw_tcb(self, ax, key, tension, continuity, bias):
+        from .curves import KochanekBartels
+
+        self.tension[key], self.continuity[key], self.bias[key] = tension, continuity, bias
+        self.curve = KochanekBartels(self.points, self.tension, self.continuity, self.bias,
+                                     closed=self.closed)
+        curve(self._ghost, ax=ax, color="0.75", lw=4, keys=False, label="Catmull-Rom")
+        curve(self.curve, ax=ax, color="#1f77b4", label="Kochanek-Bartels")
+        p = self.points[key]
+        for tan, style, name in ((self.curve.incoming[key], ":", "incoming"),
+                                 (self.curve.outgoing[key], "-", "outgoing")):
+            d = np.stack([p - tan / 3, p + tan / 3])
+            ax.plot(d[:, 0], d[:, 1], style, color="#2ca02c", lw=2, label=f"{name} tangent")
+        ax.plot(*p, "o", ms=12, mfc="none", mec="k", mew=2)
+        ax.set_title(f"key {key}: T = {tension:+.2f}, C = {continuity:+.2f}, "
+                     f"B = {bias:+.2f}", fontsize=10)
+        ax.legend(fontsize=7, loc="best")
+
+
+def tcb_explorer(points, *, closed=False, figsize=(6.0, 4.0)):
+    """A :class:`TCBExplorer` for ``points``: per-key tension, continuity and bias sliders."""
+    return TCBExplorer(points, closed=closed, figsize=figsize)

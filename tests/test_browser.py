@@ -1,0 +1,345 @@
+"""Real-browser check: in JupyterLab, moving a lesson's slider changes its figure.
+
+JupyterLab is served on 127.0.0.1 (a free port, a random token) from a temporary copy
+of ``notebooks/`` (so autosave never writes outputs into the repository), and Debian's
+``/usr/bin/chromium`` is driven headless by the ``playwright`` package (never
+``playwright install``). For every lesson whose code makes a slider (``interact``,
+``*Slider``, ``widgets.``, an ``animlib.view`` ``*_explorer(``): open
+``/lab/tree/<nb>?reset``, *Run -> Run All Cells*, wait until the kernel is idle, check
+that no cell raised, then for each slider (up to ``MAX_SLIDERS`` per lesson) press arrow
+keys on its handle and compare screenshots of its cell's output (sliders masked): the
+figure must change, and stay a figure (not a frame of noise). Screenshots are saved
+under ``tests/artifacts/browser/`` for a person to look at.
+
+A tiny demo notebook written here checks the harness itself both ways: a slider that
+redraws its figure is seen as changed, a slider whose figure ignores it is not.
+"""
+from __future__ import annotations
+
+import os
+import re
+import secrets
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import nbformat
+import numpy as np
+import pytest
+
+from animlib.site import kernel_env
+
+pytestmark = pytest.mark.browser
+
+REPO = Path(__file__).resolve().parents[1]
+NOTEBOOKS = REPO / "notebooks"
+ARTIFACTS = REPO / "tests" / "artifacts" / "browser"
+CHROMIUM = Path("/usr/bin/chromium")
+# interact, FloatSlider..., ipywidgets used directly, or animlib.view's slider explorers
+SLIDER_CODE = re.compile(r"\binteract(?:ive)?\b|\w*Slider\w*\b|\bwidgets\.|_explorer\(")
+MAX_SLIDERS = 6  # per lesson, to keep the whole check within ~3 min
+CHANGED_FRACTION = 0.002  # of the output area's pixels
+LAUNCH_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+               "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+def lessons_with_sliders(folder: Path) -> list[Path]:
+    """Notebooks of ``folder`` whose code cells make a widget slider."""
+    found = []
+    for path in sorted(folder.glob("*.ipynb")):
+        nb = nbformat.read(path, as_version=4)
+        code = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
+        if SLIDER_CODE.search(code):
+            found.append(path)
+    return found
+
+
+DEMO = [
+    "import numpy as np\nimport matplotlib.pyplot as plt\nimport ipywidgets as widgets",
+    "@widgets.interact(a=widgets.FloatSlider(min=0, max=3, value=1, step=0.1,"
+    " description='amplitude'))\n"
+    "def wave(a):\n    x = np.linspace(0, 6, 100)\n    plt.figure(figsize=(4, 2.5))\n"
+    "    plt.plot(x, a * np.sin(x))\n    plt.ylim(-3, 3)\n    plt.show()",
+    "@widgets.interact(b=widgets.IntSlider(min=0, max=10, value=3, description='ignored'))\n"
+    "def still(b):\n    plt.figure(figsize=(4, 2.5))\n    plt.plot([0, 1], [0, 1])\n"
+    "    plt.show()",
+]
+
+
+def _write_demo(folder: Path) -> Path:
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_markdown_cell("# Harness demo")]
+                                  + [nbformat.v4.new_code_cell(c) for c in DEMO])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    path = folder / "zz_browser_demo.ipynb"
+    nbformat.write(nb, path)
+    return path
+
+
+def test_slider_lessons_are_discovered(tmp_path):
+    demo = _write_demo(tmp_path)
+    plain = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("x = 1  # no widget")])
+    nbformat.write(plain, tmp_path / "01_plain.ipynb")
+    assert lessons_with_sliders(tmp_path) == [demo]
+
+
+def test_noise_is_told_from_a_figure():
+    rng = np.random.default_rng(0)
+    figure = np.full((120, 160, 3), 255, np.int16)
+    figure[40:80, 30:130] = (40, 90, 200)  # a flat-coloured shape on white
+    noise = rng.integers(0, 256, figure.shape).astype(np.int16)
+    assert _snow(figure) < 3 < 30 < _snow(noise)
+    assert _changed_fraction(figure, figure) == 0.0
+    assert _changed_fraction(figure, noise) > 0.9
+
+
+# --------------------------------------------------------------------------- the harness
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory):
+    """JupyterLab serving a copy of the lessons plus the demo; yields (base_url, token, root)."""
+    if not CHROMIUM.exists():
+        pytest.skip(f"real-browser check needs Debian's chromium at {CHROMIUM} "
+                    "(apt-get install chromium)")
+    pytest.importorskip("playwright.sync_api", reason="the playwright pip package is missing")
+    tmp = tmp_path_factory.mktemp("lab")
+    root = tmp / "notebooks"
+    if NOTEBOOKS.is_dir():
+        shutil.copytree(NOTEBOOKS, root, ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
+    else:
+        root.mkdir()
+    _write_demo(root)
+    port, token = _free_port(), secrets.token_hex(16)
+    env = kernel_env()
+    for var, sub in [("JUPYTER_CONFIG_DIR", "config"), ("JUPYTER_RUNTIME_DIR", "runtime"),
+                     ("JUPYTERLAB_SETTINGS_DIR", "settings"),
+                     ("JUPYTERLAB_WORKSPACES_DIR", "workspaces")]:
+        env[var] = str(tmp / sub)
+    # no "Would you like to get notified about Jupyter news?" toast over the outputs
+    notes = tmp / "settings" / "@jupyterlab" / "apputils-extension"
+    notes.mkdir(parents=True)
+    (notes / "notification.jupyterlab-settings").write_text(
+        '{"fetchNews": "false", "checkForUpdates": false}')
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
+    log = open(tmp / "jupyterlab.log", "w")  # noqa: SIM115 (closed below)
+    server = subprocess.Popen(
+        [sys.executable, "-m", "jupyter", "lab", "--allow-root", "--no-browser",
+         "--ServerApp.ip=127.0.0.1", f"--ServerApp.port={port}",
+         f"--IdentityProvider.token={token}", f"--ServerApp.root_dir={root}",
+         "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate"],
+        env=env, stdout=log, stderr=subprocess.STDOUT, cwd=root)
+    base = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                urllib.request.urlopen(f"{base}/api/status?token={token}", timeout=2)
+                break
+            except OSError:
+                if server.poll() is not None or time.monotonic() > deadline:
+                    pytest.fail("JupyterLab did not start: "
+                                + (tmp / "jupyterlab.log").read_text()[-2000:])
+                time.sleep(0.3)
+        yield base, token, root
+    finally:
+        server.terminate()
+        try:
+            server.wait(15)
+        except subprocess.TimeoutExpired:
+            server.kill()
+        log.close()
+
+
+@pytest.fixture(scope="module")
+def browser(lab, tmp_path_factory):
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        context = p.chromium.launch_persistent_context(
+            str(tmp_path_factory.mktemp("chromium-profile")), executable_path=str(CHROMIUM),
+            headless=True, args=LAUNCH_ARGS, viewport={"width": 1280, "height": 1000})
+        try:
+            yield context
+        finally:
+            context.close()
+
+
+def _prompts(page) -> list[str]:
+    return page.evaluate("() => [...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')]"
+                         ".map(e => e.textContent.trim())")
+
+
+def _wait_idle(page, timeout: float) -> None:
+    """Until no cell is queued or running and the kernel says idle."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        busy = any("*" in p for p in _prompts(page))
+        idle = page.locator(".jp-Notebook-ExecutionIndicator[data-status='idle']").count() > 0
+        if idle and not busy:
+            return
+        page.wait_for_timeout(300)
+    raise AssertionError(f"kernel still busy after {timeout:.0f} s; prompts {_prompts(page)}")
+
+
+def _run_all(page, name: str, base: str, token: str, timeout: float = 120) -> None:
+    """Open ``name`` in JupyterLab, *Run -> Run All Cells*, and wait until the kernel is idle."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    page.goto(f"{base}/lab/tree/{name}?reset&token={token}")
+    page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=60_000)
+    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']",
+                           timeout=60_000)  # the kernel has started
+    for _attempt in range(3):
+        page.wait_for_timeout(1000)
+        select = page.locator(".jp-Dialog button", has_text=re.compile(r"^Select$"))
+        if select.count():  # JupyterLab asks for a kernel when it cannot tell: take its proposal
+            select.first.click()
+            page.wait_for_timeout(1000)
+        try:
+            page.locator(".lm-MenuBar-itemLabel", has_text=re.compile(r"^Run$")).first.click(
+                timeout=5000)
+            page.locator(".lm-Menu-itemLabel", has_text=re.compile(r"^Run All Cells$")).first.click(
+                timeout=5000)
+        except PlaywrightTimeout:
+            page.keyboard.press("Escape")
+            continue
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and all(p == "[ ]:" for p in _prompts(page)):
+            page.wait_for_timeout(300)
+        if not all(p == "[ ]:" for p in _prompts(page)):
+            break
+        page.keyboard.press("Escape")  # close whatever menu or dialog is in the way
+    else:
+        raise AssertionError(f"{name}: Run -> Run All Cells did not start the cells")
+    _wait_idle(page, timeout)
+
+
+def _errors(page) -> list[str]:
+    texts = page.evaluate(
+        "() => [...document.querySelectorAll("
+        "'.jp-OutputArea-output[data-mime-type=\"application/vnd.jupyter.stderr\"]')]"
+        ".map(e => e.innerText)")
+    return [t for t in texts if "Traceback" in t or re.search(r"^\w+Error\b", t, re.M)]
+
+
+def _image(png: bytes) -> np.ndarray:
+    import io
+
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(np.int16)
+
+
+def _changed_fraction(a: np.ndarray, b: np.ndarray) -> float:
+    if a.shape != b.shape:  # the output area was resized: that is a change
+        return 1.0
+    return float((np.abs(a - b).max(axis=-1) > 16).mean())
+
+
+def _snow(a: np.ndarray) -> float:
+    """Mean jump between horizontal neighbours: a few units for a figure, tens for noise."""
+    return float(np.abs(np.diff(a, axis=1)).mean())
+
+
+def _settled_shot(page, area, masks, timeout: float = 20) -> bytes:
+    """Screenshot ``area`` once the kernel is idle and two shots in a row agree."""
+    _wait_idle(page, timeout)
+    last = None
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        shot = area.screenshot(mask=masks, animations="disabled")
+        if shot == last:
+            return shot
+        last = shot
+        page.wait_for_timeout(400)
+    return last
+
+
+def _move_sliders(page, stem: str) -> list[tuple[str, float]]:
+    """Move each slider (up to ``MAX_SLIDERS``); return (label, changed fraction) for each.
+
+    The picture compared is the output area of the slider's cell, with every slider,
+    label and readout masked, so a moved handle alone does not count as a change.
+    """
+    sliders = page.locator(".jp-CodeCell .widget-slider")
+    results = []
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    for k in range(min(sliders.count(), MAX_SLIDERS)):
+        slider = sliders.nth(k)
+        cell = slider.locator("xpath=ancestor::div[contains(concat(' ', normalize-space(@class),"
+                              " ' '), ' jp-CodeCell ')][1]")
+        slider.scroll_into_view_if_needed()
+        area = cell.locator(".jp-Cell-outputArea").first
+        masks = [cell.locator(".widget-slider, .widget-readout, .widget-label")]
+        handle = slider.locator(".noUi-handle, input[type=range]").first
+        label = slider.locator(".widget-label").first.text_content() or ""
+        label = label.strip() or f"slider {k}"
+        value = handle.get_attribute("aria-valuenow")
+        at_max = value is not None and value == handle.get_attribute("aria-valuemax")
+        before = _settled_shot(page, area, masks)
+        handle.focus()
+        for _ in range(5):
+            handle.press("ArrowLeft" if at_max else "ArrowRight")
+            page.wait_for_timeout(120)
+        page.wait_for_timeout(500)
+        after = _settled_shot(page, area, masks)
+        tag = f"{stem}-{k}-{re.sub(r'[^A-Za-z0-9]+', '_', label)[:30]}"
+        (ARTIFACTS / f"{tag}-before.png").write_bytes(before)
+        (ARTIFACTS / f"{tag}-after.png").write_bytes(after)
+        dialog = page.locator(".jp-Dialog")
+        assert not dialog.count(), (f"{stem}: after moving slider {label!r} JupyterLab says: "
+                                    + " ".join(dialog.first.inner_text().split()))
+        moved = handle.get_attribute("aria-valuenow")
+        assert moved != value, f"{stem}: slider {label!r} did not move with the keyboard"
+        a, b = _image(before), _image(after)
+        assert _snow(b) <= 2 * _snow(a) + 1, (
+            f"{stem}: after moving slider {label!r} the output is noise, not a figure "
+            f"(neighbour jump {_snow(b):.1f} vs {_snow(a):.1f} before; a frame rendered outside "
+            f"the kernel's main thread looks like this); see {ARTIFACTS / tag}-after.png")
+        results.append((label, _changed_fraction(a, b)))
+    return results
+
+
+def test_harness_sees_change_and_no_change(lab, browser):
+    base, token, _ = lab
+    page = browser.new_page()
+    try:
+        _run_all(page, "zz_browser_demo.ipynb", base, token, timeout=60)
+        assert _errors(page) == []
+        changed = dict(_move_sliders(page, "demo"))
+    finally:
+        page.close()
+    assert changed["amplitude"] > CHANGED_FRACTION, changed
+    assert changed["ignored"] < CHANGED_FRACTION / 4, changed  # the masked slider alone: no change
+
+
+@pytest.mark.parametrize("lesson", lessons_with_sliders(NOTEBOOKS), ids=lambda p: p.name)
+def test_moving_a_slider_changes_the_figure(lab, browser, lesson):
+    base, token, _ = lab
+    page = browser.new_page()
+    try:
+        _run_all(page, lesson.name, base, token)
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / f"{lesson.stem}-after-run-all.png"))
+        errors = _errors(page)
+        assert not errors, f"{lesson.name} raised in JupyterLab:\n" + "\n".join(errors)
+        unrun = [i for i, p in enumerate(_prompts(page)) if not re.fullmatch(r"\[\d+\]:", p)]
+        assert not unrun, f"{lesson.name}: code cells {unrun} did not run"
+        results = _move_sliders(page, lesson.stem)
+    finally:
+        page.close()
+    assert results, f"{lesson.name}: no slider (.widget-slider) rendered in JupyterLab"
+    still = [(label, f) for label, f in results if f <= CHANGED_FRACTION]
+    assert not still, (f"{lesson.name}: moving these sliders did not change their output "
+                       f"(changed fraction of pixels): {still}; see {ARTIFACTS}")

@@ -16,16 +16,18 @@ and docstring, which sit outside the markers, stay. Outputs and execution
 counts are cleared; everything else (markdown, metadata, other cells) is kept.
 The checkers (:mod:`animlib.check`) report such a stub as "not attempted".
 
-A solution block must sit inside a function body (its markers indented) and
-markers must pair up; otherwise a :class:`ValueError` names the notebook, the
-cell and the line. Markdown cells are left alone, so prose may mention the
-markers.
+A solution block must sit inside a function body (its markers indented),
+markers must pair up and be written exactly (``#`` then ``BEGIN SOLUTION`` or
+``END SOLUTION``, alone on the line); otherwise a :class:`ValueError` names the
+notebook, the cell and the line, and nothing is written. Markdown cells are
+left alone, so prose may mention the markers.
 """
 from __future__ import annotations
 
 import argparse
 import copy
 import re
+import shutil
 import sys
 from pathlib import Path
 
@@ -33,8 +35,10 @@ import nbformat
 
 __all__ = ["strip_source", "strip_notebook", "write_student_copies", "main", "STUB"]
 
-BEGIN = re.compile(r"^(?P<indent>[ \t]*)#\s*BEGIN SOLUTION\s*$")
-END = re.compile(r"^(?P<indent>[ \t]*)#\s*END SOLUTION\s*$")
+BEGIN = re.compile(r"^(?P<indent>[ \t]*)#+\s*BEGIN SOLUTION\s*$")
+END = re.compile(r"^(?P<indent>[ \t]*)#+\s*END SOLUTION\s*$")
+# anything that looks like a marker but is not exactly one: refused, so no solution leaks
+NEAR = re.compile(r"^\s*#.*\b(BEGIN|END)[ _-]*SOLUTION", re.IGNORECASE)
 #: The lines that replace a solution (before indentation).
 STUB = ("# YOUR CODE HERE", 'raise NotImplementedError("write your solution here")')
 
@@ -57,8 +61,11 @@ def strip_source(source: str, where: str = "cell") -> tuple[str, int]:
     Raises
     ------
     ValueError
-        On a ``# BEGIN SOLUTION`` without its ``# END SOLUTION`` (or nested in
-        another block), an ``# END SOLUTION`` without a ``# BEGIN``, a block
+        On a comment line that looks like a marker but is not exactly one
+        (e.g. ``# BEGIN SOLUTION here``, ``# end solution``), so that no
+        solution leaks into a student copy; on a ``# BEGIN SOLUTION`` without
+        its ``# END SOLUTION`` (or nested in another block), an
+        ``# END SOLUTION`` without a ``# BEGIN``, a block
         whose markers are not indented (not inside a function), or an ``END``
         at a different indentation from its ``BEGIN``; the message names
         ``where`` and the line (1-based).
@@ -70,6 +77,10 @@ def strip_source(source: str, where: str = "cell") -> tuple[str, int]:
     count = 0
     for i, line in enumerate(lines, start=1):
         b, e = BEGIN.match(line), END.match(line)
+        if not (b or e) and NEAR.match(line):
+            raise ValueError(f"{where}, line {i}: malformed solution marker {line.strip()!r}; "
+                             "write exactly '# BEGIN SOLUTION' or '# END SOLUTION' on a line "
+                             "of its own")
         if b:
             if open_at is not None:
                 raise ValueError(f"{where}, line {i}: '# BEGIN SOLUTION' inside the solution "
@@ -149,6 +160,10 @@ def write_student_copies(src_dir, dest_dir) -> list[tuple[Path, int]]:
     list of (Path, int)
         Each copy written and how many solutions it had replaced.
 
+    The other plain files at the top of ``src_dir`` (images, helper modules,
+    data) are copied unchanged so that the copies run from their new folder;
+    sub-folders and hidden files are not.
+
     Raises
     ------
     ValueError
@@ -170,7 +185,11 @@ def write_student_copies(src_dir, dest_dir) -> list[tuple[Path, int]]:
             raise ValueError(f"{path.name}: cannot read the notebook ({exc})") from None
         student, n = strip_notebook(nb, path.name)
         copies.append((path.name, student, n))
+    others = [p for p in sorted(src.iterdir())
+              if p.is_file() and p.suffix != ".ipynb" and not p.name.startswith(".")]
     dest.mkdir(parents=True, exist_ok=True)
+    for p in others:
+        shutil.copy2(p, dest / p.name)
     written = []
     for fname, student, n in copies:
         out = dest / fname

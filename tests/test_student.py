@@ -70,8 +70,21 @@ def test_strip_source_several_blocks_nested_indentation_and_code_after():
 
 
 def test_strip_source_without_markers_is_unchanged():
-    src = "a = 1\n# BEGIN SOLUTION is mentioned in a comment here\nprint(a)"
+    src = 'a = 1\nprint("# BEGIN SOLUTION")  # a marker inside a string is not one\nprint(a)'
     assert strip_source(src) == (src, 0)
+
+
+def test_nbgrader_style_markers_are_accepted():
+    out, n = strip_source("def f():\n    ### BEGIN SOLUTION\n    return 1\n    ### END SOLUTION")
+    assert n == 1 and "return 1" not in out
+
+
+@pytest.mark.parametrize("line", ["# BEGIN SOLUTION here", "# begin solution", "#END SOLUTION.",
+                                  "# BEGIN_SOLUTION", "  # End Solution  (teacher)"])
+def test_near_markers_are_refused_so_no_solution_leaks(line):
+    src = f"def f():\n    {line}\n    return 1\n    # END SOLUTION"
+    with pytest.raises(ValueError, match=r"cell X, line 2: malformed solution marker"):
+        strip_source(src, "cell X")
 
 
 @pytest.mark.parametrize("src, match", [
@@ -167,7 +180,7 @@ def test_write_student_copies_and_errors(tmp_path):
     assert [(p.name, n) for p, n in written] == [("00_index.ipynb", 0), ("01_a.ipynb", 3)]
     copy = nbformat.read(tmp_path / "out" / "student" / "01_a.ipynb", as_version=4)
     assert "NotImplementedError" in copy.cells[2].source
-    assert not (tmp_path / "out" / "student" / "notes.txt").exists()
+    assert (tmp_path / "out" / "student" / "notes.txt").read_text() == "not a notebook"
 
     with pytest.raises(ValueError, match="dest_dir: .* lessons folder itself"):
         write_student_copies(src, src)

@@ -300,3 +300,50 @@ def test_skin_dispatch():
                                sk.dqs(mesh.vertices, mesh.joints, mesh.weights, pal))
     with pytest.raises(ValueError, match="method: unknown skinning method 'dq'"):
         sk.skin(mesh, pal, "dq")
+
+
+# ------------------------------------------------------------------- checkers
+
+
+def test_lbs_checker_verdicts():
+    from animlib import check
+
+    def no_translation(v, j, w, pal):
+        m = np.einsum("vk,vkij->vij", w, pal[j])
+        return np.einsum("vij,vj->vi", m[:, :3, :3], v)
+
+    def stub(*args):
+        raise NotImplementedError
+
+    assert check.lbs(sk.lbs).passed
+    r = check.lbs(no_translation)
+    failed = {s.name for s in r.subtests if not s.passed}
+    assert r.status == "failed"
+    assert any("translation" in name for name in failed)
+    r = check.lbs(lambda v, j, w, pal: sk.dqs(v, j, w, pal))
+    assert any("candy wrapper" in s.name and not s.passed for s in r.subtests)
+    assert check.lbs(stub).status == "not attempted"
+
+
+def test_dqs_blend_checker_verdicts():
+    from animlib import check
+
+    def kavan(d, w):         # divide by |real| only: the same transform as the reference
+        s = np.where(d[:, :4] @ d[np.argmax(w), :4] < 0, -1.0, 1.0)
+        b = (w * s) @ d
+        return b / np.linalg.norm(b[:4])
+
+    def no_alignment(d, w):
+        b = w @ d
+        return b / np.linalg.norm(b[:4])
+
+    def no_normalise(d, w):
+        s = np.where(d[:, :4] @ d[np.argmax(w), :4] < 0, -1.0, 1.0)
+        return (w * s) @ d
+
+    assert check.dqs_blend(lambda d, w: dq.blend(d, w)).passed
+    assert check.dqs_blend(kavan).passed
+    bad = {s.name for s in check.dqs_blend(no_alignment).subtests if not s.passed}
+    assert any("hemisphere" in n for n in bad)
+    bad = {s.name for s in check.dqs_blend(no_normalise).subtests if not s.passed}
+    assert any("normalise" in n for n in bad)

@@ -587,3 +587,28 @@ def test_point_metrics():
     assert metrics.distance(np.array([[3.0, 4.0], [0, 0]]), np.zeros((2, 2))).tolist() == [5, 0]
     v = metrics.limit_violation([-2.0, 0.0, 3.0], -1.0, 2.0)
     assert v.tolist() == [1.0, 0.0, 1.0]
+
+
+# -- robustness of the seeded cases: any seed, a reasonable right answer passes ---------------
+
+SEEDED = [("mul", hamilton, hamilton_swapped, "order: p·q, not q·p"),
+          ("slerp", slerp_ok, nlerp_ok, "constant angular speed"),
+          ("nlerp", nlerp_ok, lerp_only, "unit norm (normalise the result)"),
+          ("to_matrix", matrix_ok, matrix_transposed, "M v = q v q*"),
+          ("rotate", rotate_ok, rotate_inverse, "90° about x, y, z"),
+          ("from_axis_angle", axis_angle_ok, axis_angle_full, "half angle"),
+          ("matrix_3d", _rodrigues, lambda ax, a: _rodrigues(ax, a, transposed=True), "90°"),
+          ("from_matrix", _shepperd, _from_matrix_w_branch_only, "180°")]
+
+
+@pytest.mark.parametrize("name, right, wrong, subtest", SEEDED)
+@settings(max_examples=8, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_any_seed_right_passes_and_wrong_fails(name, right, wrong, subtest, seed):
+    from animlib.check._core import run
+
+    c = getattr(check, name)
+    r = run(name, right, c.reference, c.subtests, seed=seed)
+    assert r.passed, str(r)
+    w = run(name, wrong, c.reference, c.subtests, seed=seed)
+    assert not w.subtest(subtest).passed

@@ -612,3 +612,13 @@ def test_any_seed_right_passes_and_wrong_fails(name, right, wrong, subtest, seed
     assert r.passed, str(r)
     w = run(name, wrong, c.reference, c.subtests, seed=seed)
     assert not w.subtest(subtest).passed
+
+
+def test_an_error_inside_numpy_is_located_at_the_students_line():
+    def uses_cross(p, q):
+        v = np.cross(p[1:], q)          # shapes (3,) and (4,): numpy raises
+        return np.r_[0.0, v]
+
+    r = check.mul(uses_cross)
+    assert r.status == "error"
+    assert "in uses_cross" in r.message and "ValueError" in r.message

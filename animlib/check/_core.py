@@ -12,6 +12,7 @@ import functools
 import html
 import io
 import math
+import os
 import signal
 import threading
 import traceback
@@ -440,13 +441,23 @@ def _exc_text(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
 
 
+_LIBRARY_DIRS = tuple({os.path.dirname(os.__file__), os.path.dirname(np.__file__),
+                       os.path.dirname(os.path.dirname(np.__file__))})
+
+
 def _student_frame(exc: BaseException) -> str:
-    """``' (line N of fn)'`` for the innermost frame outside animlib.check, if any."""
-    tb = traceback.extract_tb(exc.__traceback__)
+    """``' (line N in fn)'``: where in the student's code the exception came from.
+
+    The innermost frame that is neither the checker nor numpy/the standard
+    library (an error raised inside ``np.cross`` is reported at the student's
+    line that called it).
+    """
+    tb = [fr for fr in traceback.extract_tb(exc.__traceback__)
+          if "animlib/check/" not in fr.filename.replace("\\", "/")]
     for fr in reversed(tb):
-        if "animlib/check/" not in fr.filename.replace("\\", "/"):
+        if not fr.filename.startswith(_LIBRARY_DIRS):
             return f" (line {fr.lineno} in {fr.name})"
-    return ""
+    return f" (line {tb[-1].lineno} in {tb[-1].name})" if tb else ""
 
 
 def _as_output(out, want_shape: tuple, rows=None) -> tuple[np.ndarray | None, str, str]:

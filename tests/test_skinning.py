@@ -347,3 +347,23 @@ def test_dqs_blend_checker_verdicts():
     assert any("hemisphere" in n for n in bad)
     bad = {s.name for s in check.dqs_blend(no_normalise).subtests if not s.passed}
     assert any("normalise" in n for n in bad)
+
+
+# ---------------------------------------------------------------------- views
+
+
+def test_views_render_and_slider_changes_the_picture():
+    from animlib import models
+    from animlib import view_skin as view
+    from animlib.view import screenshot
+
+    mesh = models.candy_cylinder(2, rings=21, segments=16)
+    sv = view.skinning_comparison(mesh, lambda a: models.twist_palette(mesh, a),
+                                  methods=("lbs", "dqs"),
+                                  measure=lambda m, v: f"{models.ring_radius(mesh, v, 10):.2f}")
+    before = sv.image.copy()
+    after = sv.set(angle=180.0)
+    assert after.shape == before.shape and np.abs(after.astype(int) - before).mean() > 0.5
+    assert "lbs: 0.00" in sv.label.value and "dqs: 0.50" in sv.label.value
+    img = screenshot(view.weights_view(mesh, 1))
+    assert img.ndim == 3 and img.std() > 5

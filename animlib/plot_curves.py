@@ -74,9 +74,10 @@ def curve(c, *, ax=None, n=400, keys=True, tangents=False, tangent_scale=1.0 / 3
     keys : bool
         Mark the points at the knots.
     tangents : bool
-        Draw the tangent at each knot as a line segment through it, from
-        ``Q - s Q'`` to ``Q + s Q'`` with ``s = tangent_scale`` (one third of the
-        derivative is the Bézier control-point distance).
+        Draw the tangent at each knot as a line through it, from ``Q - s Q'``
+        to ``Q + s Q'`` with ``s = tangent_scale``, with an arrow head in the
+        direction of ``Q'`` (one third of the derivative is the Bézier
+        control-point distance).
     """
     fig, ax = _axes(ax)
     g = np.asarray(c.grid, dtype=float)
@@ -92,7 +93,8 @@ def curve(c, *, ax=None, n=400, keys=True, tangents=False, tangent_scale=1.0 / 3
         from matplotlib.collections import LineCollection
 
         ax.add_collection(LineCollection(seg, colors="0.3", linewidths=1.2, zorder=2))
-        ax.plot(seg[:, 1, 0], seg[:, 1, 1], ">", color="0.3", ms=4, zorder=2)
+        ax.quiver(k[:, 0], k[:, 1], d[:, 0], d[:, 1], angles="xy", scale_units="xy", scale=1,
+                  color="0.3", width=0.004, headwidth=5, headlength=6, zorder=2)
     ax.set_aspect("equal", adjustable="datalim")
     return fig
 

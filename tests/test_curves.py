@@ -574,3 +574,86 @@ def test_rotation_curve_bad_input():
         curves.SlerpCurve(axis_keys(3, 0.1)).evaluate(2.5)
     with pytest.raises(ValueError, match="tension"):
         curves.QuaternionKochanekBartels(axis_keys(3, 0.1), tension=2)
+
+
+# --------------------------------------------------------------------------- checkers, figures
+
+def _stub(*args):
+    raise NotImplementedError
+
+
+def test_checker_hermite_basis_verdicts():
+    from animlib import check
+
+    assert check.hermite_basis(lambda t: curves.hermite_basis(t)).passed
+
+    def swapped(t):          # tangent weights in the wrong order
+        return curves.hermite_basis(t)[[0, 1, 3, 2]]
+
+    r = check.hermite_basis(swapped)
+    assert r.status == "failed"
+    failed = [s.name for s in r.subtests if not s.passed]
+    assert failed == ["F2, F3: the weights of the tangents"]
+    assert check.hermite_basis(_stub).status == "not attempted"
+
+
+def test_checker_kb_tangents_verdicts():
+    from animlib import check
+
+    def right(a, p, b, t, c, bias):
+        kb = curves.KochanekBartels(np.stack([a, p, b]), t, c, bias)
+        return np.stack([kb.outgoing[1], kb.incoming[1]])
+
+    def catmull_rom_only(a, p, b, t, c, bias):
+        return np.stack([(b - a) / 2, (b - a) / 2])
+
+    assert check.kb_tangents(right).passed
+    r = check.kb_tangents(catmull_rom_only)
+    assert r.status == "failed"
+    assert r.subtests[0].passed and not r.subtests[1].passed
+    assert check.kb_tangents(_stub).status == "not attempted"
+
+
+def test_checker_equal_arc_length_verdicts():
+    from animlib import check
+
+    def uniform_t(curve, n):
+        g = curve.grid
+        return curve.evaluate(np.linspace(g[0], g[-1], n))
+
+    r = check.equal_arc_length(lambda curve, n: curves.by_arc_length(curve).sample(n))
+    assert r.passed
+    r = check.equal_arc_length(uniform_t)
+    assert r.status == "failed"
+    assert not r.subtests[1].passed
+    assert r.figure is not None
+    assert check.equal_arc_length(_stub).status == "not attempted"
+
+
+def test_slider_figures_redraw():
+    pytest.importorskip("ipywidgets")
+    import ipywidgets as widgets
+
+    from animlib import plot_curves
+
+    def draw(ax, x):
+        ax.plot([0, x], [0, 1])
+        ax.set(xlim=(-1, 1), ylim=(0, 1))
+
+    fig = plot_curves.SliderFigure(draw, {"x": widgets.FloatSlider(min=-1, max=1, value=0)})
+    a, b = fig.set(x=-0.8), fig.set(x=0.8)
+    assert np.abs(a.astype(int) - b).mean() > 0.1
+    assert fig.image.value[:4] == b"\x89PNG"
+    with pytest.raises(ValueError, match="unknown slider"):
+        fig.set(y=1)
+
+    p = random_points(5, 2, 23)
+    e = plot_curves.tcb_explorer(p)
+    e.set(key=2, tension=0.5)
+    e.set(key=3, bias=-0.5)
+    np.testing.assert_allclose(e.tension, [0, 0, 0.5, 0, 0])
+    np.testing.assert_allclose(e.bias, [0, 0, 0, -0.5, 0])
+    e.set(key=2)
+    assert e.sliders["tension"].value == pytest.approx(0.5)
+    np.testing.assert_allclose(e.curve.evaluate(2.0, 1),
+                               0.5 * curves.CatmullRom(p).evaluate(2.0, 1), atol=1e-12)

@@ -380,16 +380,19 @@ def _parse_hierarchy(toks, source):
     return names, parents, np.array(offsets, dtype=float).reshape(-1, 3), channels, end_sites
 
 
-def _token_counts(buf: bytes) -> tuple[np.ndarray, np.ndarray]:
+def _token_counts(buf: bytes) -> tuple[np.ndarray, int]:
     """Number of whitespace-separated tokens on each line of ``buf`` (vectorised)."""
     b = np.frombuffer(buf, dtype=np.uint8)
     nl = b == 10
-    ws = nl | (b == 32) | (b == 9) | (b == 13)
-    start = ~ws & np.concatenate([[True], ws[:-1]]) if len(b) else np.zeros(0, bool)
-    line_of = np.concatenate([[0], np.cumsum(nl)[:-1]]) if len(b) else np.zeros(0, np.int64)
     n_lines = int(nl.sum()) + (0 if len(b) == 0 or b[-1] == 10 else 1)
-    counts = np.bincount(line_of[start], minlength=n_lines)
-    return counts, n_lines
+    if len(b) == 0:
+        return np.zeros(0, dtype=np.int64), 0
+    ws = nl | (b == 32) | (b == 9) | (b == 13)
+    start = np.flatnonzero(~ws[1:] & ws[:-1]) + 1      # a token starts after whitespace
+    if not ws[0]:
+        start = np.concatenate([[0], start])
+    line_of = np.searchsorted(np.flatnonzero(nl), start)  # newlines before each token
+    return np.bincount(line_of, minlength=n_lines), n_lines
 
 
 def loads(text: str | bytes, source: str = "<string>", *, length_scale: float = 1.0) -> Motion:

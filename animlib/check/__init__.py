@@ -72,7 +72,7 @@ Then ``check.hermite_basis(my_basis)`` works. A metric is any function
 ``(out, ref, case) -> float or array`` (the maximum is taken; NaN counts as
 infinite) with an optional ``unit`` attribute; ready ones: ``rotation_angle``
 (q ≡ −q), ``unit_norm``, ``close``, ``relative``, ``distance`` (points),
-``matrix_rotation_angle``, and the array helpers ``angle_error``,
+``matrix_rotation_angle``, ``orthonormality``, and the array helpers ``angle_error``,
 ``norm_error``, ``abs_error``, ``limit_violation`` (e.g. joint limits). A
 :class:`SubTest` can also take ``call=(fn, case) -> output`` to call the
 function differently (e.g. once per ``t`` of a grid, stacking the outputs),

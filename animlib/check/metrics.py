@@ -20,6 +20,7 @@ __all__ = [
     "close",
     "relative",
     "matrix_rotation_angle",
+    "orthonormality",
     "with_unit",
 ]
 
@@ -120,3 +121,12 @@ def matrix_rotation_angle(out, ref, case=None):
     ref = np.asarray(ref, dtype=float)
     tr = np.einsum("...ji,...ji->...", ref, out)
     return np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0))
+
+
+@with_unit("")
+def orthonormality(out, ref=None, case=None):
+    """How far a square matrix is from a rotation: ``max(|MᵀM − I|, |det M − 1|)``."""
+    m = np.asarray(out, dtype=float)
+    eye = np.eye(m.shape[-1])
+    gram = np.swapaxes(m, -1, -2) @ m
+    return np.maximum(np.max(np.abs(gram - eye), axis=(-2, -1)), np.abs(np.linalg.det(m) - 1.0))

@@ -319,13 +319,6 @@ def _m_half_turns(rng):
     return [_m_case(q) for q in qs]
 
 
-def _orthonormal(out, ref=None, case=None):
-    return max(float(np.max(np.abs(out.T @ out - np.eye(3)))), abs(np.linalg.det(out) - 1.0))
-
-
-_orthonormal.unit = ""
-
-
 def _matrix_dirs(m, case=None):
     return np.asarray(m, dtype=float).T
 
@@ -335,7 +328,7 @@ def _matrix_dirs(m, case=None):
     subtests=[
         SubTest("identity (and −identity) give I", _m_identity, metrics.close, TOL_ABS,
                 "The diagonal is 1 − 2(y² + z²), 1 − 2(x² + z²), 1 − 2(x² + y²)."),
-        SubTest("orthonormal, det = +1", _m_random, _orthonormal, TOL_ABS,
+        SubTest("orthonormal, det = +1", _m_random, metrics.orthonormality, TOL_ABS,
                 "A rotation matrix has Mᵀ M = I and det M = +1; check the factors 2 and the "
                 "signs of the off-diagonal terms."),
         SubTest("M v = q v q* (columns are the rotated axes, not transposed)", _m_columns,

@@ -13,24 +13,13 @@ from animlib import rotation
 
 from . import metrics, pictures
 from ._core import Case, SubTest, checker
+from .quaternion import _frames, _matrix_dirs, _vec
 
 __all__ = ["matrix_2d", "matrix_3d", "from_matrix"]
 
 TOL = 1e-7
 TOL_ABS = 1e-9
 X, Y, Z = np.eye(3)
-
-
-def _orthonormal(out, ref=None, case=None):
-    n = out.shape[-1]
-    return max(float(np.max(np.abs(out.T @ out - np.eye(n)))), abs(np.linalg.det(out) - 1.0))
-
-
-_orthonormal.unit = ""
-
-
-def _vec(v) -> str:
-    return "(" + ", ".join(f"{a:.3g}" for a in np.asarray(v, dtype=float)) + ")"
 
 
 # -- matrix_2d -------------------------------------------------------------------------------
@@ -65,7 +54,7 @@ def _square_2d(rec):
         SubTest("counter-clockwise: R(90°) maps x to y", _m2_ccw, metrics.close, TOL_ABS,
                 "The first column is the image of x: (cos a, sin a); the second is the image "
                 "of y: (−sin a, cos a). A transposed matrix turns clockwise."),
-        SubTest("orthonormal, det = +1", _m2_any, _orthonormal, TOL_ABS,
+        SubTest("orthonormal, det = +1", _m2_any, metrics.orthonormality, TOL_ABS,
                 "Columns of unit length, perpendicular, det = cos² + sin² = 1."),
         SubTest("any angle (180°, negative, tiny)", _m2_any, metrics.close, TOL_ABS,
                 "Use the same formula for every angle (no special cases)."),
@@ -110,10 +99,6 @@ def _m3_nonunit(rng):
     return [_aa((0, 0, 2.0), 90.0), _aa((1, 1, 1), 60.0), _aa((3, -4, 0), -100.0)]
 
 
-def _matrix_dirs(m, case=None):
-    return np.asarray(m, dtype=float).T
-
-
 @checker(
     reference=rotation.matrix_3d,
     subtests=[
@@ -126,7 +111,7 @@ def _matrix_dirs(m, case=None):
         SubTest("any axis and angle (180°, tiny, negative)", _m3_any, metrics.close, TOL_ABS,
                 "Rodrigues' formula holds for every angle; the (1 − cos φ) K² term matters "
                 "most near 180°."),
-        SubTest("orthonormal, det = +1", _m3_any, _orthonormal, TOL_ABS,
+        SubTest("orthonormal, det = +1", _m3_any, metrics.orthonormality, TOL_ABS,
                 "A rotation matrix has Mᵀ M = I and det M = +1."),
         SubTest("non-unit axis (normalise it)", _m3_nonunit, metrics.close, TOL_ABS,
                 "Divide the axis by its length first: the formula needs a unit axis."),
@@ -166,14 +151,6 @@ def _fm_half_turns(rng):
             _mq((1, -2, 2), 179.999), _mq((0.3, 0.1, -1.0), 179.9)]
 
 
-def _quat_frame(q, case=None):
-    q = np.asarray(q, dtype=float)
-    n = np.linalg.norm(q)
-    if not np.isfinite(n) or n == 0:
-        return np.full((3, 3), np.nan)
-    return quat.to_matrix(q / n).T
-
-
 @checker(
     reference=quat.from_matrix,
     subtests=[
@@ -190,7 +167,7 @@ def _quat_frame(q, case=None):
         SubTest("unit norm", _fm_general, metrics.unit_norm, TOL_ABS,
                 "The quaternion of a rotation matrix is a unit quaternion."),
     ],
-    picture=pictures.frames_3d(_quat_frame),
+    picture=_frames,
 )
 def from_matrix(fn):
     """Check ``fn(M) -> q``, the unit quaternion of a 3×3 rotation matrix.

@@ -277,3 +277,21 @@ def test_tpose_detection_and_resampling_on_cmu(assets):
     # every 4th frame of the 120 fps take is a frame of the 30 fps one
     np.testing.assert_allclose(r.world_positions(), clean.world_positions()[::4][: r.n_frames],
                                atol=1e-6)
+
+
+def test_windows_line_endings_tabs_and_trailing_blank_lines():
+    text = SMALL.replace("\n", "\r\n").replace("  ", "\t") + "\r\n\r\n"
+    a, b = bvh.loads(text), bvh.loads(SMALL)
+    np.testing.assert_array_equal(a.data, b.data)
+    assert a.skeleton.names == b.skeleton.names
+
+
+def test_position_channels_after_rotation_channels():
+    text = SMALL.replace("CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+                         "CHANNELS 6 Zrotation Xrotation Yrotation Xposition Yposition Zposition")
+    a, b = bvh.loads(text), bvh.loads(SMALL)
+    # same numbers in another column order: reorder b's root columns to compare
+    moved = bvh.Motion(b.skeleton, a.channels,
+                       np.concatenate([b.data[:, 3:6], b.data[:, 0:3], b.data[:, 6:]], axis=1),
+                       b.frame_time)
+    np.testing.assert_allclose(moved.world_positions(), b.world_positions(), atol=1e-12)

@@ -77,8 +77,9 @@ def _check_result(out: np.ndarray, inputs: dict) -> np.ndarray:
     per-input scan. Only when it is not finite are the inputs scanned, to name
     the offending element; finite inputs with a non-finite result overflowed.
     """
-    if np.isfinite(out.sum()):
-        return out
+    with np.errstate(over="ignore", invalid="ignore"):
+        if np.isfinite(out.sum()):
+            return out
     for name, a in inputs.items():
         check_finite(a, name)
     if not np.isfinite(out).all():
@@ -188,7 +189,9 @@ def mul(p, q) -> np.ndarray:
     ndarray, shape (..., 4)
     """
     p, q = _arr(p, "p", finite=False), _arr(q, "q", finite=False)
-    return _check_result(_mul(p, q), {"p": p, "q": q})
+    with np.errstate(invalid="ignore", over="ignore"):   # bad input is reported below
+        out = _mul(p, q)
+    return _check_result(out, {"p": p, "q": q})
 
 
 def conj(q) -> np.ndarray:
@@ -342,7 +345,9 @@ def rotate(q, v) -> np.ndarray:
     q = _arr(q, "q", finite=False)
     v = _arr(v, "v", (3,), finite=False)
     _require_unit(q, "q")
-    return _check_result(_rotate(q, v), {"v": v})
+    with np.errstate(invalid="ignore", over="ignore"):   # bad input is reported below
+        out = _rotate(q, v)
+    return _check_result(out, {"v": v})
 
 
 def rotate_sandwich(q, v) -> np.ndarray:
@@ -660,17 +665,21 @@ def slerp(p, q, t, shortest: bool = True) -> np.ndarray:
     if shortest:
         sign = np.where(d < 0, -1.0, 1.0)
         d = np.abs(d)
-    theta = np.arccos(np.clip(d, -1.0, 1.0))
-    s = np.sin(theta)
+    c = np.clip(d, -1.0, 1.0)
+    theta = np.arccos(c)
+    s = np.sqrt((1.0 - c) * (1.0 + c))         # sin(theta) without a third sine
     zero = s == 0.0
-    s = np.where(zero, 1.0, s)
-    wa = np.sin((1.0 - t) * theta) / s         # divide (not * 1/s): exact 1 at the ends
-    wb = np.sin(t * theta) / s
+    inv_s = 1.0 / np.where(zero, 1.0, s)
+    wa = np.sin((1.0 - t) * theta) * inv_s
+    wb = np.sin(t * theta) * inv_s
     if zero.any():
         wa = np.where(zero, 1.0 - t, wa)
         wb = np.where(zero, t, wb)
+    # exact ends (sin(theta) * inv_s may differ from 1 in the last bit)
+    wa = np.where(t == 0.0, 1.0, wa)
+    wb = np.where(t == 1.0, 1.0, wb)
     if shortest:
-        wb = wb * sign
+        wb *= sign
     out = wa[..., None] * p
     out += wb[..., None] * q
     if not shortest:

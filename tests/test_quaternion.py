@@ -465,3 +465,130 @@ def test_unit_tolerance_is_the_documented_one():
     with pytest.raises(ValueError, match="not unit"):
         quat.to_matrix(bad)
     assert "UNIT_TOLERANCE" in quat.to_matrix.__doc__
+
+
+# --------------------------------------------------------------------------- hardening
+
+def test_validation_through_the_result_names_the_input():
+    # mul and rotate look at their result once and only then scan the inputs
+    with pytest.raises(ValueError, match=r"q: non-finite value .*inf.* at index \[0\]"):
+        quat.mul([1.0, 0, 0, 0], [np.inf, 0, 0, 0])
+    with pytest.raises(ValueError, match=r"v: non-finite value .*nan.* at index \[2, 1\]"):
+        quat.rotate(quat.identity(), [[0.0, 0, 0], [1, 2, 3], [0, np.nan, 0]])
+    with pytest.raises(ValueError, match="q: non-finite"):
+        quat.rotate([np.nan, 0, 0, 0], [1.0, 0, 0])
+    with pytest.raises(ValueError, match="q: non-finite"):
+        quat.slerp([1.0, 0, 0, 0], [np.nan, 0, 0, 0], 0.5)
+    with pytest.raises(ValueError, match="p, q: the result overflows"):
+        quat.mul([1e200, 0, 0, 0], [1e200, 0, 0, 0])
+    # finite results whose sum overflows are not an error
+    big = np.array([[1e308, 0, 0, 0], [1e308, 0, 0, 0]])
+    np.testing.assert_array_equal(quat.mul(big, quat.identity()), big)
+
+
+def test_mul_accepts_any_memory_layout_and_lists():
+    rng = np.random.default_rng(12)
+    p, q = quat.random(20, rng), quat.random(20, rng)
+    expect = quat.mul(p, q)
+    pf = np.asfortranarray(p)
+    wide = np.zeros((20, 8))
+    wide[:, ::2] = q                               # strided view
+    np.testing.assert_array_equal(quat.mul(pf, wide[:, ::2]), expect)
+    np.testing.assert_array_equal(quat.mul(p.tolist(), q.tolist()), expect)
+    np.testing.assert_allclose(quat.mul(p[3], q), np.stack([quat.mul(p[3], x) for x in q]),
+                               atol=1e-15)
+    assert quat.mul([1, 0, 0, 0], [0, 1, 0, 0]).dtype == np.float64
+    assert quat.mul(p[:0], q[:0]).shape == (0, 4)
+
+
+def test_interpolation_shapes():
+    rng = np.random.default_rng(13)
+    p, q = quat.random(6, rng), quat.random(6, rng)
+    t = np.linspace(0, 1, 5)
+    for f in (quat.lerp, quat.nlerp, quat.slerp):
+        assert f(p, q, rng.random(6)).shape == (6, 4)
+        assert f(p[0], q[0], t).shape == (5, 4)
+        assert f(p, q, 0.3).shape == (6, 4)
+        assert f(p[:, None], q[:, None], t).shape == (6, 5, 4)
+        assert f(p[0], q[0], 0.3).shape == (4,)
+    grid = quat.slerp(p[:, None], q[:, None], t)
+    np.testing.assert_allclose(grid[4], quat.slerp(p[4], q[4], t), atol=1e-15)
+
+
+def test_slerp_exact_ends_inside_an_array_of_t():
+    rng = np.random.default_rng(14)
+    p, q = quat.random(100, rng), quat.random(100, rng)
+    t = np.where(np.arange(100) % 2 == 0, 0.0, 1.0)
+    r = quat.slerp(p, q, t)
+    flip = np.where(np.sum(p * q, axis=1) < 0, -1.0, 1.0)[:, None]
+    np.testing.assert_array_equal(r[::2], p[::2])
+    np.testing.assert_array_equal(r[1::2], (flip * q)[1::2])
+    np.testing.assert_array_equal(quat.slerp(p, q, t, shortest=False)[1::2], q[1::2])
+
+
+@given(unit_quat, unit_quat)
+def test_nlerp_and_slerp_agree_at_the_middle(p, q):
+    same_rotation(quat.nlerp(p, q, 0.5), quat.slerp(p, q, 0.5), atol=1e-12)
+
+
+@given(unit_quat, unit_quat, st.floats(-1, 2, allow_nan=False))
+def test_slerp_is_the_geodesic_p_times_power(p, q, t):
+    # second formula: p (p* q)^t = p exp(t log(p* q)), shortest branch
+    r = quat.mul(quat.conj(p), q)
+    r = np.where(r[0] < 0, -r, r)
+    ref = quat.mul(p, quat.exp(t * quat.log(r)))
+    same_rotation(quat.slerp(p, q, t), ref, atol=1e-9)
+
+
+def test_lerp_is_componentwise_and_not_normalised():
+    p, q = quat.identity(), quat.from_axis_angle([0, 0, 1.0], 2.0)
+    m = quat.lerp(p, q, 0.5)
+    np.testing.assert_allclose(m, 0.5 * (p + q))
+    assert quat.norm(m) < 1
+    np.testing.assert_allclose(quat.lerp(p, -q, 0.5), m)                 # shortest flips
+    np.testing.assert_allclose(quat.lerp(p, -q, 0.5, shortest=False), 0.5 * (p - q))
+
+
+@given(arrays(np.float64, 3, elements=st.floats(-4, 4, allow_nan=False)),
+       st.sampled_from(ORDERS))
+def test_extrinsic_is_intrinsic_reversed(angles, order):
+    same_rotation(quat.from_euler(angles, order, extrinsic=True),
+                  quat.from_euler(angles[::-1], order[::-1]), atol=1e-15)
+    same_rotation(quat.from_euler(angles, order.upper()), quat.from_euler(angles, order),
+                  atol=0)
+
+
+@given(unit_quat, st.sampled_from(ORDERS), st.booleans())
+def test_to_euler_ranges(q, order, extrinsic):
+    e = quat.to_euler(q, order, extrinsic)
+    assert np.all(np.abs(e) <= np.pi)
+    if order[0] == order[2]:
+        assert 0 <= e[1] <= np.pi
+    else:
+        assert -np.pi / 2 <= e[1] <= np.pi / 2
+    np.testing.assert_allclose(quat.to_matrix(quat.from_euler(e, order, extrinsic)),
+                               quat.to_matrix(q), atol=1e-12)
+
+
+def test_from_matrix_of_slightly_drifted_matrices_is_unit():
+    rng = np.random.default_rng(15)
+    m = quat.to_matrix(quat.random(200, rng)) + 1e-7 * rng.normal(size=(200, 3, 3))
+    q = quat.from_matrix(m)
+    np.testing.assert_allclose(quat.norm(q), 1.0, atol=1e-15)
+    np.testing.assert_allclose(quat.to_matrix(q), m, atol=1e-6)
+
+
+@given(unit_quat)
+def test_log_of_unit_is_pure_and_half_angle(q):
+    lq = quat.log(q)
+    assert abs(lq[0]) < 1e-15
+    axis, angle = quat.to_axis_angle(q)
+    half = angle / 2 if q[0] >= 0 else np.pi - angle / 2
+    np.testing.assert_allclose(np.linalg.norm(lq[1:]), half, atol=1e-9)
+
+
+@given(unit_quat, unit_quat)
+def test_angle_between_is_angle_of_relative_rotation(p, q):
+    _, angle = quat.to_axis_angle(quat.mul(quat.conj(p), q))
+    np.testing.assert_allclose(quat.angle_between(p, q), angle, atol=1e-12)
+    np.testing.assert_allclose(quat.angle_between(p, q), quat.angle_between(q, p), atol=1e-12)

@@ -1,0 +1,333 @@
+"""Image regression for the library's own figures (plot, plot_curves, view, checker pictures).
+
+Each case draws one figure from fixed, seeded data at a fixed size and DPI, with
+matplotlib's default style and its bundled DejaVu Sans font, and compares it with
+``tests/baseline/<case>.png``: both images are blurred with a 3x3 box (so a one-pixel
+shift of an anti-aliased edge does not count) and the RMS difference over all pixels and
+channels (0-255 scale) must stay below ``RMS_TOLERANCE``.
+
+On a mismatch the test fails and writes, for a person to look at,
+``tests/artifacts/figures/<case>-new.png`` (drawn now), ``<case>-baseline.png`` and
+``<case>-diff.png`` (the absolute difference, amplified).
+
+Refresh the baselines on purpose, after a deliberate change to a figure, with::
+
+    ANIMLIB_REFRESH_BASELINES=1 .venv/bin/pytest tests/test_figures.py -p no:cacheprovider
+
+(or ``pytest tests/test_figures.py --refresh-baselines``, an option of tests/conftest.py
+that sets the same variable), then look at the new PNGs before committing them.
+"""
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+BASELINE = REPO / "tests" / "baseline"
+ARTIFACTS = REPO / "tests" / "artifacts" / "figures"
+RMS_TOLERANCE = 2.0
+DPI = 80
+RC = {  # deterministic text and size, as matplotlib's own image tests do
+    "font.family": ["DejaVu Sans"],
+    "mathtext.fontset": "dejavusans",
+    "text.hinting": "none",
+    "figure.dpi": DPI,
+    "savefig.dpi": DPI,
+    "svg.hashsalt": "animlib",
+}
+
+
+def refreshing() -> bool:
+    return os.environ.get("ANIMLIB_REFRESH_BASELINES", "").strip().lower() in {"1", "true", "yes"}
+
+
+# --------------------------------------------------------------------------- images
+
+
+def _png_bytes(img: np.ndarray) -> bytes:
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(img, dtype=np.uint8)).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def _read_png(path: Path) -> np.ndarray:
+    from PIL import Image
+
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGB"))
+
+
+def _figure_image(fig) -> np.ndarray:
+    """A matplotlib figure as an RGB array, drawn at ``DPI`` (then closed)."""
+    import matplotlib.pyplot as plt
+    from PIL import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, facecolor="white")
+    plt.close(fig)
+    buf.seek(0)
+    with Image.open(buf) as im:
+        return np.asarray(im.convert("RGB"))
+
+
+def _blur(img: np.ndarray) -> np.ndarray:
+    """3x3 box blur (edges repeated), float."""
+    a = np.pad(img.astype(float), ((1, 1), (1, 1), (0, 0)), mode="edge")
+    h, w = img.shape[:2]
+    return sum(a[i:i + h, j:j + w] for i in range(3) for j in range(3)) / 9.0
+
+
+def image_rms(a: np.ndarray, b: np.ndarray) -> float:
+    """RMS difference (0-255 scale) of two same-shape RGB images after a 3x3 blur."""
+    if a.shape != b.shape:
+        raise ValueError(f"b: shape {b.shape} differs from a's {a.shape}")
+    return float(np.sqrt(np.mean((_blur(a) - _blur(b)) ** 2)))
+
+
+def compare_with_baseline(name: str, img: np.ndarray) -> None:
+    """Assert ``img`` matches ``tests/baseline/<name>.png`` (or write it when refreshing)."""
+    img = np.ascontiguousarray(np.asarray(img)[..., :3], dtype=np.uint8)
+    base = BASELINE / f"{name}.png"
+    if refreshing():
+        BASELINE.mkdir(parents=True, exist_ok=True)
+        base.write_bytes(_png_bytes(img))
+        return
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    new = ARTIFACTS / f"{name}-new.png"
+    how = ("if the change is intended, refresh with ANIMLIB_REFRESH_BASELINES=1 "
+           "(pytest --refresh-baselines) and look at tests/baseline/ before committing")
+    if not base.is_file():
+        new.write_bytes(_png_bytes(img))
+        pytest.fail(f"no baseline {base.relative_to(REPO)}; the figure drawn now is in {new}; "
+                    + how)
+    ref = _read_png(base)
+    if ref.shape != img.shape:
+        new.write_bytes(_png_bytes(img))
+        pytest.fail(f"{name}: size {img.shape[1]}x{img.shape[0]} differs from the baseline's "
+                    f"{ref.shape[1]}x{ref.shape[0]}; see {new}; " + how)
+    rms = image_rms(ref, img)
+    if rms > RMS_TOLERANCE:
+        diff = np.clip(np.abs(ref.astype(int) - img.astype(int)) * 4, 0, 255)
+        new.write_bytes(_png_bytes(img))
+        (ARTIFACTS / f"{name}-baseline.png").write_bytes(base.read_bytes())
+        (ARTIFACTS / f"{name}-diff.png").write_bytes(_png_bytes(255 - diff))
+        pytest.fail(f"{name}: RMS difference {rms:.2f} > {RMS_TOLERANCE} against "
+                    f"{base.relative_to(REPO)}; see {new} and {name}-diff.png in {ARTIFACTS}; "
+                    + how)
+
+
+# --------------------------------------------------------------------------- the cases
+# Each returns an RGB image; data are fixed or drawn from a seeded generator.
+
+
+def _rotations_2d(n: int, rng) -> np.ndarray:
+    a = rng.uniform(-np.pi, np.pi, n)
+    c, s = np.cos(a), np.sin(a)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def plot_frames_2d():
+    from animlib import plot
+
+    rng = np.random.default_rng(1)
+    m = _rotations_2d(3, rng)
+    fig = plot.frames_2d(m, origins=[[0, 0], [2.5, 0], [5, 0]], labels=["A", "B", "C"])
+    return _figure_image(fig)
+
+
+def plot_orthonormality_drift():
+    from animlib import plot
+
+    steps = np.arange(0, 1001, 100)
+    errors = {"plain products": 1e-16 * (1 + steps) ** 1.5, "re-orthonormalised": 0 * steps}
+    return _figure_image(plot.orthonormality_drift(steps, errors))
+
+
+def plot_timings():
+    from animlib import plot
+
+    return _figure_image(plot.timings({"matrix": 0.31, "quaternion": 0.18, "axis-angle": 0.45},
+                                      title="1000 rotations"))
+
+
+def plot_matrix_interpolation_error():
+    from animlib import plot
+
+    t = np.linspace(0, 1, 41)
+    det = 1 - np.sin(np.pi * t) * 0.9
+    return _figure_image(plot.matrix_interpolation_error(t, det, np.sin(np.pi * t)))
+
+
+def plot_angle_vs_t():
+    from animlib import plot
+
+    t = np.linspace(0, 1, 41)
+    theta = np.radians(160)
+    nlerp = 2 * np.arctan2(t * np.sin(theta / 2), (1 - t) + t * np.cos(theta / 2))
+    fig = plot.angle_vs_t(t, {"slerp": theta * t, "nlerp": nlerp}, marker_t=0.75)
+    return _figure_image(fig)
+
+
+def plot_ik_chain_and_convergence():
+    import matplotlib.pyplot as plt
+
+    from animlib import plot
+
+    if not hasattr(plot, "ik_convergence"):
+        pytest.skip("animlib.plot has no IK figures yet")
+    fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.5), layout="constrained")
+    plot.ik_chain([[0, 0], [1, 0.2], [1.6, 0.9], [1.8, 1.5]], target=[1.9, 1.6], reach=2.2, ax=a)
+    hist = 0.8 ** np.arange(21)[:, None] * np.array([1.0, 2.0, 0.5])
+    plot.ik_convergence({"CCD": hist, "two-bone": np.r_[1.0, np.zeros(20)]}, tol=1e-4, ax=b)
+    return _figure_image(fig)
+
+
+def plot_curves_basis():
+    from animlib import plot_curves
+
+    return _figure_image(plot_curves.basis())
+
+
+def plot_curves_catmull_rom():
+    from animlib import curves, plot_curves
+
+    pts = np.array([[0, 0], [1, 1.5], [2.5, 1.2], [3.2, -0.4], [4.5, 0.3]])
+    c = curves.CatmullRom(pts)
+    fig = plot_curves.curve(c, tangents=True)
+    return _figure_image(fig)
+
+
+def _view_env():
+    os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
+    os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+
+
+def view_rotated_object():
+    _view_env()
+    from animlib import quaternion as quat
+    from animlib import view
+
+    q = quat.from_axis_angle([1.0, 1.0, 0.5] / np.linalg.norm([1.0, 1.0, 0.5]), np.radians(70))
+    p = view.rotated_object(q, axis=[1.0, 1.0, 0.5], window_size=(320, 240))
+    try:
+        return view.screenshot(p)
+    finally:
+        p.close()
+
+
+def view_frames():
+    _view_env()
+    from animlib import quaternion as quat
+    from animlib import view
+
+    t = np.linspace(0, 1, 6)
+    q = quat.slerp(quat.identity(), quat.from_axis_angle([0, 0, 1], np.radians(150)), t)
+    p = view.frames(q, positions=np.c_[3 * t, np.zeros((6, 2))], scale=0.4,
+                    window_size=(320, 240))
+    try:
+        return view.screenshot(p)
+    finally:
+        p.close()
+
+
+def _wrong_result(result):
+    assert result.status == "failed", f"the wrong answer was not failed: {result.status}"
+    assert result.image is not None, f"no picture: {getattr(result, 'picture_error', '')}"
+    return result.image
+
+
+def check_picture_mul_wrong():
+    """The checker's picture of a wrong Hamilton product (the factors swapped)."""
+    from animlib import check
+    from animlib import quaternion as quat
+
+    return _wrong_result(check.mul(lambda p, q: quat.mul(q, p)))
+
+
+def check_picture_slerp_wrong():
+    """The checker's picture of SLERP done as plain (unnormalised) LERP."""
+    from animlib import check
+
+    def lerp(p, q, t):
+        p, q = np.asarray(p, float), np.asarray(q, float)
+        return (1 - t) * p + t * q
+
+    return _wrong_result(check.slerp(lerp))
+
+
+def check_picture_hermite_wrong():
+    """The checker's picture of a Hermite basis with F2 and F3 exchanged."""
+    from animlib import check
+    from animlib import curves
+
+    def basis(t):
+        f = np.asarray(curves.hermite_basis(t), float)
+        return f[..., [0, 1, 3, 2]]
+
+    return _wrong_result(check.hermite_basis(basis))
+
+
+CASES = [plot_frames_2d, plot_orthonormality_drift, plot_timings,
+         plot_matrix_interpolation_error, plot_angle_vs_t, plot_ik_chain_and_convergence,
+         plot_curves_basis, plot_curves_catmull_rom, view_rotated_object, view_frames,
+         check_picture_mul_wrong, check_picture_slerp_wrong, check_picture_hermite_wrong]
+
+
+@pytest.mark.parametrize("case", CASES, ids=lambda f: f.__name__)
+def test_figure_matches_baseline(case):
+    import matplotlib
+    import matplotlib.style
+
+    with matplotlib.style.context("default"), matplotlib.rc_context(RC):
+        img = case()
+    assert img.ndim == 3 and img.shape[2] >= 3 and img.dtype == np.uint8
+    assert img.std() > 1, f"{case.__name__}: the figure is blank"
+    compare_with_baseline(case.__name__, img)
+
+
+# --------------------------------------------------------------------------- the comparison itself
+
+
+def test_rms_ignores_tiny_shifts_but_not_real_changes():
+    rng = np.random.default_rng(0)
+    img = np.full((60, 80, 3), 255, np.uint8)
+    img[20:40, 10:70] = (30, 80, 200)
+    assert image_rms(img, img) == 0.0
+    speck = img.copy()
+    speck[5, 5] = 0  # one dark pixel: below tolerance after the blur
+    assert image_rms(img, speck) < RMS_TOLERANCE
+    moved = np.roll(img, 6, axis=1)  # the shape moved by 6 pixels: a real change
+    assert image_rms(img, moved) > RMS_TOLERANCE
+    noisy = np.clip(img + rng.normal(0, 40, img.shape), 0, 255).astype(np.uint8)
+    assert image_rms(img, noisy) > RMS_TOLERANCE
+    with pytest.raises(ValueError, match="b: shape"):
+        image_rms(img, img[:10])
+
+
+def test_a_mismatch_fails_and_leaves_images_to_look_at(tmp_path, monkeypatch):
+    import _pytest.outcomes
+
+    monkeypatch.setattr(f"{__name__}.BASELINE", tmp_path / "baseline")
+    monkeypatch.setattr(f"{__name__}.ARTIFACTS", tmp_path / "artifacts")
+    monkeypatch.setattr(f"{__name__}.REPO", tmp_path)
+    img = np.full((30, 40, 3), 255, np.uint8)
+    img[10:20, 10:30] = 0
+    monkeypatch.setenv("ANIMLIB_REFRESH_BASELINES", "1")
+    compare_with_baseline("demo", img)  # writes the baseline
+    assert (tmp_path / "baseline" / "demo.png").is_file()
+    monkeypatch.delenv("ANIMLIB_REFRESH_BASELINES")
+    compare_with_baseline("demo", img)  # the same picture passes
+    with pytest.raises(_pytest.outcomes.Failed, match="RMS difference .* see"):
+        compare_with_baseline("demo", np.roll(img, 8, axis=1))
+    for suffix in ("new", "baseline", "diff"):
+        assert (tmp_path / "artifacts" / f"demo-{suffix}.png").is_file()
+    with pytest.raises(_pytest.outcomes.Failed, match="size 20x30 differs"):
+        compare_with_baseline("demo", img[:, :20])
+    with pytest.raises(_pytest.outcomes.Failed, match="no baseline"):
+        compare_with_baseline("other", img)

@@ -232,7 +232,9 @@ def test_partly_implemented_is_an_error_not_not_attempted():
     (lambda p, q: hamilton(p, q)[:3], "shape (3,), expected (4,)"),
     (lambda p, q: hamilton(p, q)[None], "shape (1, 4), expected (4,)"),
     (lambda p, q: None, "returned None"),
-    (lambda p, q: "1, 0, 0, 0", "not an array of numbers"),
+    (lambda p, q: "1, 0, 0, 0", "not an array of real numbers"),
+    (lambda p, q: hamilton(p, q) + 0j, "not an array of real numbers"),
+    (lambda p, q: [1.0, [0.0, 0.0], 0.0], "not an array of real numbers"),
     (lambda p, q: hamilton(p, q) * np.nan, "returned NaN"),
     (lambda p, q: hamilton(p, q) + [np.inf, 0, 0, 0], "returned infinity"),
 ])

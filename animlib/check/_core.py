@@ -465,9 +465,13 @@ def _as_output(out, want_shape: tuple, rows=None) -> tuple[np.ndarray | None, st
     if out is None:
         return None, "returned None (is a `return` missing?)", "shape"
     try:
-        a = np.asarray(out, dtype=np.float64)
-    except (TypeError, ValueError):
-        return None, f"returned a {type(out).__name__} that is not an array of numbers", "shape"
+        raw = np.asarray(out)
+        if np.iscomplexobj(raw):
+            raise TypeError("complex")
+        a = raw.astype(np.float64)
+    except Exception:  # str, generator, complex, ragged list, a broken __array__ ...
+        kind = type(out).__name__
+        return None, f"returned a {kind} that is not an array of real numbers", "shape"
     if a.shape != tuple(want_shape):
         return None, f"returned shape {a.shape}, expected {tuple(want_shape)}", "shape"
     bad = ~np.isfinite(a)

@@ -438,7 +438,11 @@ def arm_mesh(*, upper: float = 3.0, fore: float = 2.6, hand: float = 1.0,
     ``elbow`` and ``wrist`` sit at ``x = 0, upper, upper + fore``.
     """
     total = upper + fore + hand
-    xs = np.linspace(0.0, total, int(rings))
+    # rings spaced evenly per bone, with one ring exactly at every joint
+    bounds = np.array([0.0, upper, upper + fore, total])
+    per = np.maximum(2, np.round((int(rings) - 1) * np.diff(bounds) / total).astype(int))
+    xs = np.unique(np.concatenate([np.linspace(a, b, n + 1)
+                                   for a, b, n in zip(bounds[:-1], bounds[1:], per, strict=True)]))
     u = xs / total
     r = radius * (1.0 - 0.45 * u + 0.12 * np.sin(np.pi * np.clip(xs / upper, 0, 1))
                   + 0.06 * np.sin(np.pi * np.clip((xs - upper) / fore, 0, 1)))

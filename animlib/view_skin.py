@@ -119,6 +119,11 @@ def skinning_comparison(mesh, palette_fn, *, methods=("lbs", "dqs", "spherical",
         p.add_mesh(polys[m], color=SKIN_COLORS.get(m, "tan"), smooth_shading=True,
                    specular=0.3)
         p.add_text(m, font_size=9, color="black")
+    # frame the camera on every pose the slider can reach (a few samples of its range)
+    probe = np.concatenate([skin(mesh, palette_fn(np.radians(a)), methods[0])
+                            for a in np.linspace(limits[0], limits[1], 7)])
+    lo, hi = probe.min(axis=0), probe.max(axis=0)
+    bounds = [lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]]
     p.link_views()
     if view == "xy":
         p.view_xy()
@@ -126,7 +131,8 @@ def skinning_comparison(mesh, palette_fn, *, methods=("lbs", "dqs", "spherical",
         p.view_xz()
     else:
         p.view_isometric()
-    p.camera.zoom(1.25)
+    p.reset_camera(bounds=bounds)
+    p.camera.zoom(1.1)
     slider = widgets.FloatSlider(value=value, min=limits[0], max=limits[1], step=5.0,
                                  description=description, continuous_update=False)
 

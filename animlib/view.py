@@ -19,6 +19,10 @@ Conventions: rotations are given either as unit quaternions ``(..., 4)`` in
 vectors (``v' = R v``); angles are radians in the API and degrees only in
 slider labels.
 
+With the trame backend the views are rendered in the kernel and streamed as
+images (no VTK WebAssembly needed), so ``VTK_WASM_DIR_OVERRIDE`` is pointed at
+an empty folder when unset, to stop trame from downloading WebAssembly.
+
 Headless rendering needs ``VTK_DEFAULT_OPENGL_WINDOW=vtkEGLRenderWindow`` on a
 Linux machine without a display; this module sets it (if unset) on import when
 neither ``DISPLAY`` nor ``WAYLAND_DISPLAY`` is present.
@@ -26,9 +30,11 @@ neither ``DISPLAY`` nor ``WAYLAND_DISPLAY`` is present.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import io
 import os
 import sys
+import tempfile
 import threading
 from typing import Callable, Mapping
 
@@ -147,7 +153,17 @@ def show(plotter: pv.Plotter, *, jupyter_backend: str | None = None, **kwargs):
     """
     if not _in_ipython():
         return screenshot(plotter)
-    return plotter.show(jupyter_backend=jupyter_backend or backend(), **kwargs)
+    chosen = jupyter_backend or backend()
+    if chosen == "trame":
+        _prepare_trame()
+    return plotter.show(jupyter_backend=chosen, **kwargs)
+
+
+def _prepare_trame() -> None:
+    # The views render on the server (in the kernel) and stream images, so trame's
+    # VTK WebAssembly is not needed; without an override folder trame tries to
+    # download it at start-up, which prints a traceback on an offline machine.
+    os.environ.setdefault("VTK_WASM_DIR_OVERRIDE", tempfile.mkdtemp(prefix="animlib-vtk-wasm-"))
 
 
 def _in_ipython() -> bool:
@@ -244,7 +260,9 @@ class SliderView:
         view = None
         if self.backend == "trame":
             try:
-                view = plotter.show(jupyter_backend="trame", return_viewer=True)
+                _prepare_trame()
+                with contextlib.redirect_stdout(io.StringIO()):  # trame's "Using wasm_dir"
+                    view = plotter.show(jupyter_backend="trame", return_viewer=True)
                 self._viewer = getattr(view, "viewer", None)
             except Exception:  # trame cannot start here: fall back to pictures
                 self.backend, view = "static", None

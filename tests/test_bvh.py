@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from animlib import mocap
@@ -295,3 +297,38 @@ def test_position_channels_after_rotation_channels():
                        np.concatenate([b.data[:, 3:6], b.data[:, 0:3], b.data[:, 6:]], axis=1),
                        b.frame_time)
     np.testing.assert_allclose(moved.world_positions(), b.world_positions(), atol=1e-12)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 8), frames=st.integers(1, 6),
+       precision=st.integers(3, 8))
+def test_round_trip_property_random_hierarchies(seed, n, frames, precision):
+    rng = np.random.default_rng(seed)
+    parents = [-1] + [int(rng.integers(0, j)) for j in range(1, n)]
+    sk = Skeleton([f"j{j}" for j in range(n)], parents,
+                  Pose(np.ones((n, 3)), np.tile([1.0, 0, 0, 0], (n, 1)),
+                       np.round(rng.normal(size=(n, 3)), 5)))
+    axes = ["Xrotation", "Yrotation", "Zrotation"]
+    channels = []
+    for j in range(n):
+        rot = list(rng.permutation(axes))
+        pos = list(rng.permutation(["Xposition", "Yposition", "Zposition"])) if j == 0 else []
+        channels.append(tuple(pos + rot) if rng.random() < 0.9 or j == 0 else ())
+    C = sum(len(c) for c in channels)
+    data = rng.uniform(-180, 180, (frames, C))
+    ends = {j: rng.normal(size=3) for j in range(n) if rng.random() < 0.4}
+    m = bvh.Motion(sk, tuple(channels), data, 1 / 30, ends)
+    back = bvh.loads(bvh.dumps(m, precision))
+    # the file is depth-first: map the joints back by name
+    perm = [back.skeleton.index(name) for name in sk.names]
+    assert [back.channels[k] for k in perm] == list(m.channels)
+    parent_names = [None if p < 0 else back.skeleton.names[p] for p in back.skeleton.parents]
+    assert [parent_names[k] for k in perm] == [None if p < 0 else sk.names[p] for p in parents]
+    np.testing.assert_allclose(back.skeleton.bind.translation[perm], sk.bind.translation,
+                               atol=0.5 * 10.0**-precision + 1e-12)
+    np.testing.assert_allclose(back.world_positions()[:, perm], m.world_positions(),
+                               atol=1e-2 * 10.0 ** (3 - precision) * (1 + n))
+    assert {back.skeleton.names[k] for k in back.end_sites} == {sk.names[k] for k in ends}
+    again = bvh.loads(bvh.dumps(back, precision))  # and a depth-first file round-trips exactly
+    assert again.channels == back.channels and again.skeleton.names == back.skeleton.names
+    np.testing.assert_allclose(again.data, back.data, atol=0.5 * 10.0**-precision + 1e-12)

@@ -552,7 +552,10 @@ def dumps(motion: Motion, precision: int = 6) -> str:
         s = fmt.format(v)
         return "0" if float(s) == 0 else s.rstrip("0").rstrip(".") if "." in s else s
 
+    order = []  # the file lists joints depth-first
+
     def write(j, depth):  # recursion over the tree depth only
+        order.append(j)
         ind = "\t" * depth
         out.append(f"{ind}{'ROOT' if j == 0 else 'JOINT'} {sk.names[j]}")
         out.append(f"{ind}{{")
@@ -574,7 +577,10 @@ def dumps(motion: Motion, precision: int = 6) -> str:
     out.append(f"Frames: {motion.n_frames}")
     out.append(f"Frame Time: {motion.frame_time:.7g}")
     if motion.data.size:
-        body = np.char.mod(f"%.{int(precision)}f", np.round(motion.data, int(precision)) + 0.0)
+        start = np.cumsum([0] + [len(c) for c in motion.channels])
+        cols = np.concatenate([np.arange(start[j], start[j + 1]) for j in order]).astype(int)
+        data = motion.data[:, cols]
+        body = np.char.mod(f"%.{int(precision)}f", np.round(data, int(precision)) + 0.0)
         out.extend(" ".join(row) for row in body.tolist())
     else:
         out.extend("" for _ in range(motion.n_frames))
@@ -585,6 +591,9 @@ def save(motion: Motion, path, precision: int = 6) -> None:
     """Write ``motion`` as a BVH file, channel values with ``precision`` decimals.
 
     Loading the file again gives the same skeleton, channels and end sites and the
-    data to within ``0.5 · 10**-precision``.
+    data to within ``0.5 · 10**-precision``. BVH lists joints depth-first: a
+    skeleton stored in another topological order is written (and read back) in
+    depth-first order, with the data columns permuted to match — the joint names
+    identify the joints.
     """
     Path(os.fspath(path)).write_text(dumps(motion, precision))

@@ -207,6 +207,9 @@ class TCBExplorer(SliderFigure):
 
     A ``key`` slider picks the key; the ``tension``, ``continuity`` and ``bias``
     sliders then show and change that key's values (each key keeps its own).
+    On an open curve the slider offers the interior keys only: with the default
+    reflected end points the chords before and after an end key are equal, so
+    its continuity or bias alone would change nothing.
     The picture: the Catmull-Rom curve through the same keys as a grey ghost,
     the KB curve in colour, the selected key with its incoming (dotted) and
     outgoing (solid) tangents.
@@ -237,10 +240,13 @@ class TCBExplorer(SliderFigure):
         self.tension, self.continuity, self.bias = np.zeros(n), np.zeros(n), np.zeros(n)
         self._ghost = CatmullRom(self.points, closed=closed)
         self.curve = None
-        opts = dict(min=-1.0, max=1.0, step=0.05, value=0.0, continuous_update=True,
-                    readout_format=".2f")
+        opts = dict(min=-1.0, max=1.0, step=0.1, value=0.0, continuous_update=True,
+                    readout_format=".1f")
+        # open curves: the end keys have a reflected neighbour, so back and forward chords
+        # are equal there and continuity or bias alone change nothing -- offer interior keys
+        lo, hi = (0, n - 1) if closed or n < 3 else (1, n - 2)
         sliders = {
-            "key": widgets.IntSlider(min=0, max=n - 1, value=min(1, n - 1), description="key"),
+            "key": widgets.IntSlider(min=lo, max=hi, value=lo, description="key"),
             "tension": widgets.FloatSlider(description="tension", **opts),
             "continuity": widgets.FloatSlider(description="continuity", **opts),
             "bias": widgets.FloatSlider(description="bias", **opts),

@@ -288,7 +288,8 @@ def check_links(site: str | os.PathLike) -> list[str]:
                 broken.append(f"{page.name}: {attr} {url!r} -> missing file")
                 continue
             if parts.fragment and target.suffix == ".html":
-                if unquote(parts.fragment) not in parse(target).ids:
+                ids = parse(target).ids  # nbconvert writes heading ids percent-encoded
+                if parts.fragment not in ids and unquote(parts.fragment) not in ids:
                     broken.append(f"{page.name}: {attr} {url!r} -> no id {parts.fragment!r}")
     return broken
 

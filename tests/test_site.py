@@ -47,10 +47,11 @@ def _write(folder: Path, name: str, cells) -> Path:
 def _lessons(folder: Path) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     _write(folder, "00_index.ipynb", [v4.new_markdown_cell(
-        "# Demo index\n\n- [Lesson one](01_one.ipynb)\n- [its section](01_one.ipynb#A-section)")])
+        "# Demo index\n\n- [Lesson one](01_one.ipynb)\n- [its section](01_one.ipynb#A-section)\n"
+        "- [part two](01_one.ipynb#Part-%E2%80%94-two)")])
     _write(folder, "01_one.ipynb", [
         v4.new_markdown_cell("[Back to the index](00_index.ipynb)\n\n# Lesson one\n\n"
-                             "## A section\n\n![a local picture](pic.png)"),
+                             "## A section\n\n![a local picture](pic.png)\n\n## Part — two"),
         v4.new_code_cell("import numpy as np\nimport matplotlib.pyplot as plt\n"
                          "import ipywidgets as widgets\nfrom IPython.display import HTML, display"),
         v4.new_code_cell(
@@ -171,11 +172,15 @@ def _lesson_to_execute():
                if not p.name.startswith("00_")]
     if not lessons:
         return None
-    # prefer a lesson with checker cards and sliders: it exercises the most
+    # prefer a lesson with checker cards and sliders (it exercises the most), and among
+    # those the one with the fewest code cells (to keep this test fast)
     def score(p):
-        text = p.read_text()
-        return ("check." in text) + ("interact" in text or "Slider" in text)
-    return max(lessons, key=lambda p: (score(p), -lessons.index(p)))
+        nb = nbformat.read(p, as_version=4)
+        code = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
+        n_code = sum(c.cell_type == "code" for c in nb.cells)
+        sliders = bool(re.search(r"interact|Slider|_explorer\(", code))
+        return ("check." in code) + sliders, -n_code
+    return max(lessons, key=score)
 
 
 def test_real_lessons_site(tmp_path):

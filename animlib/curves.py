@@ -476,7 +476,22 @@ class KochanekBartels(_PiecewiseCubic):
         Knot times, shape ``(N,)`` open or ``(N+1,)`` closed; default uniform.
     end_points : array_like, shape (2, D), optional
         Open curves: the extra neighbours of the end keys (default: reflections,
-        as :class:`CatmullRom`).
+        as :class:`CatmullRom`; with them the chords before and after an end key
+        are equal, so continuity or bias alone have no effect there).
+
+    Attributes
+    ----------
+    outgoing, incoming : ndarray, shape (N, D)
+        ``dQ/dt`` leaving and arriving at each key (``incoming[0]`` and, for an
+        open curve, ``outgoing[-1]`` belong to no segment).
+    tension, continuity, bias : ndarray, shape (N,)
+        The per-key values.
+
+    Raises
+    ------
+    ValueError
+        Fewer than 2 (3 closed) points, a parameter outside ``[-1, 1]`` (named
+        with its key), or a per-key array of the wrong length.
     """
 
     def __init__(self, points, tension=0.0, continuity=0.0, bias=0.0, closed=False, *,
@@ -689,8 +704,7 @@ class ArcLengthCurve:
         t = np.where((t > lo) & (t < hi), t, lo + u * dt)
         ftol = 0.1 * self.tol * self.length
         idx = np.arange(s.size)
-        for it in range(_MAX_NEWTON):
-            self._last_iterations = it
+        for _ in range(_MAX_NEWTON):
             if idx.size == 0:
                 break
             ti, ai, si = t[idx], a0[idx], seg[idx]

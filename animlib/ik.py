@@ -1384,6 +1384,9 @@ def arm7(subject, target, target_rotation=None, *, swivel=0.0, pole=None, pose=N
     pole = np.array([0.0, -1.0, 0.0]) if pole is None else as_float_array(pole, "pole",
                                                                           trailing=(3,))
     lead = t.shape[:-1] if G is None else np.broadcast_shapes(t.shape[:-1], G.shape[:-2])
+    if not isinstance(swivel, str):
+        swivel = as_float_array(swivel, "swivel")
+        lead = np.broadcast_shapes(lead, swivel.shape)
     t = np.broadcast_to(t, lead + (3,))
     if G is not None:
         G = np.broadcast_to(G, lead + (3, 3))
@@ -1407,7 +1410,7 @@ def arm7(subject, target, target_rotation=None, *, swivel=0.0, pole=None, pose=N
         best = np.argmin(cost, axis=-1)
         phi_sel = np.take_along_axis(phi, best[..., None], axis=-1)[..., 0]
     else:
-        phi_sel = np.broadcast_to(as_float_array(swivel, "swivel"), lead)
+        phi_sel = np.broadcast_to(swivel, lead)
     th = _arm7_candidates(chain, t, G, phi_sel[..., None], pole, th_prev)[..., 0, :]
     th = np.clip(th, chain.lower, chain.upper)
     rot_err = None

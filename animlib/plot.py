@@ -9,6 +9,7 @@ library, the lesson asserts them, this module only shows them.
   :func:`timings`.
 * **Interpolating rotations** (lesson 02) -- :func:`matrix_interpolation_error`,
   :func:`angle_vs_t`.
+* **Inverse kinematics** (lesson 10) -- :func:`ik_chain`, :func:`ik_convergence`.
 
 Conventions: matrices act on column vectors, so the columns of a rotation
 matrix are the images of the basis vectors; angles are radians in the API and
@@ -30,6 +31,9 @@ __all__ = [
     "timings",
     "matrix_interpolation_error",
     "angle_vs_t",
+    "IK_COLORS",
+    "ik_chain",
+    "ik_convergence",
 ]
 
 #: Colours of the x, y, z axes in every frame drawing (as in :mod:`animlib.view`).
@@ -241,4 +245,96 @@ def angle_vs_t(t, angles: Mapping[str, np.ndarray], *, speed: bool = True, axes=
             a.axvline(marker_t, color="grey", lw=1)
         a.grid(alpha=0.3)
         a.legend(loc="best")
+    return fig
+
+
+# --------------------------------------------------------------------------
+# Inverse kinematics (lesson 10)
+# --------------------------------------------------------------------------
+
+#: Colours of the IK solvers in every IK figure.
+IK_COLORS = {"two_bone": "#6c71c4", "ccd": "#dc322f", "dls": "#266ed2", "fabrik": "#3ca03c",
+             "arm7": "#b58900"}
+
+
+def ik_chain(positions, *, target=None, ax=None, color="#266ed2", label=None, alpha=1.0,
+             reach=None, plane=(0, 1), lw=3.0):
+    """A joint chain drawn in a plane: bones as a polyline, joints as dots, the target as a star.
+
+    Parameters
+    ----------
+    positions : array_like, shape (n, 2) or (n, 3)
+        Joint positions from the root to the end effector (e.g. ``IKResult.positions``).
+    target : array_like, shape (2,) or (3,), optional
+        Drawn as a black star.
+    ax : matplotlib Axes, optional
+    color, label, alpha, lw
+        Style of the chain.
+    reach : float, optional
+        Radius of the reachable disc around the root, drawn dashed.
+    plane : tuple of two ints
+        Which coordinates to draw (default x and y).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, ax = _axes(ax, figsize=(4.5, 4.0))
+    p = as_float_array(positions, "positions")
+    if p.ndim != 2 or p.shape[-1] not in (2, 3):
+        raise ValueError(f"positions: expected shape (n, 2) or (n, 3), got {p.shape}")
+    i, j = plane
+    ax.plot(p[:, i], p[:, j], "-", color=color, lw=lw, alpha=alpha, label=label,
+            solid_capstyle="round")
+    ax.plot(p[:-1, i], p[:-1, j], "o", color=color, ms=5, alpha=alpha)
+    ax.plot(p[:1, i], p[:1, j], "s", color="k", ms=6)
+    if target is not None:
+        t = as_float_array(target, "target")
+        ax.plot([t[i]], [t[j]], "*", color="k", ms=13, label="target" if label else None)
+    if reach is not None:
+        ang = np.linspace(0, 2 * np.pi, 181)
+        ax.plot(p[0, i] + reach * np.cos(ang), p[0, j] + reach * np.sin(ang), "--",
+                color="grey", lw=0.8)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    if label:
+        ax.legend(loc="best", fontsize=8)
+    return fig
+
+
+def ik_convergence(histories: Mapping[str, np.ndarray], *, tol=None, ax=None,
+                   title="end-effector error per iteration"):
+    """Convergence curves: the end-effector error against the iteration, log scale.
+
+    Parameters
+    ----------
+    histories : mapping name -> array, shape (iterations + 1,) or (iterations + 1, N)
+        ``IKResult.history`` of each solver. With ``N`` solves the median is drawn
+        as a line and the 10–90 % band shaded; a solve that stopped early keeps its
+        last error.
+    tol : float, optional
+        Drawn as a horizontal line.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, ax = _axes(ax, figsize=(5.5, 3.5))
+    for k, (name, h) in enumerate(histories.items()):
+        h = as_float_array(h, f"histories[{name!r}]")
+        h = h.reshape(h.shape[0], -1)
+        h = np.maximum(h, 1e-17)
+        color = IK_COLORS.get(name.split()[0], f"C{k}")
+        it = np.arange(h.shape[0])
+        med = np.median(h, axis=1)
+        ax.semilogy(it, med, lw=2, color=color, label=name,
+                    ls=("-", "--", ":", "-.")[k % 4])
+        if h.shape[1] > 1:
+            ax.fill_between(it, np.percentile(h, 10, axis=1), np.percentile(h, 90, axis=1),
+                            color=color, alpha=0.15)
+    if tol is not None:
+        ax.axhline(tol, color="k", lw=0.8, ls=":")
+    ax.set(xlabel="iteration (sweep / step / pass)", ylabel="error", title=title)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(loc="best", fontsize=8)
     return fig

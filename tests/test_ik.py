@@ -522,3 +522,18 @@ def test_two_bone_on_a_clip_solves_all_frames_at_once():
     other = [j for j in range(sk.n_joints) if j not in (sk.index("l_shoulder"),
                                                         sk.index("l_elbow"))]
     assert np.allclose(r.pose.rotation[:, other], frames.rotation[:, other])
+
+
+def test_ik_figures_draw_what_they_are_given():
+    from animlib import plot as aplot
+
+    ch = ik.Chain(np.array([[0, 0, 0]] + [[1.0, 0, 0]] * 3))
+    r = ik.ccd(ch, [[1.0, 1.5, 0.0], [0.5, -1.0, 0.0]])
+    fig = aplot.ik_chain(r.positions[0], target=[1.0, 1.5, 0.0], reach=3.0, label="ccd")
+    line = fig.axes[0].lines[0]
+    assert np.allclose(line.get_xydata(), r.positions[0][:, :2])
+    fig = aplot.ik_convergence({"ccd": r.history}, tol=1e-4)
+    assert np.allclose(fig.axes[0].lines[0].get_ydata(), np.median(np.maximum(r.history, 1e-17),
+                                                                   axis=1))
+    with pytest.raises(ValueError, match="positions"):
+        aplot.ik_chain(np.zeros((3, 4)))

@@ -61,6 +61,7 @@ from animlib._validate import as_float_array
 __all__ = [
     "Hinge",
     "Ball",
+    "Fixed",
     "Chain",
     "IKResult",
     "TwoBoneResult",
@@ -764,7 +765,7 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
     t, th, lead = _batch(chain, target, theta)
     m = chain.n_dofs
     tf = t.reshape(-1, 3)
-    thf = th.reshape(-1, m)
+    thf = th.reshape(tf.shape[0], m)
     err = np.zeros(tf.shape[0])
     iters = np.zeros(tf.shape[0], dtype=np.int64)
     hist = []

@@ -537,3 +537,26 @@ def test_ik_figures_draw_what_they_are_given():
                                                                    axis=1))
     with pytest.raises(ValueError, match="positions"):
         aplot.ik_chain(np.zeros((3, 4)))
+
+
+@pytest.mark.parametrize("solver", [ik.ccd, ik.dls, ik.fabrik])
+def test_skeleton_with_a_zero_length_bone_and_a_target_at_the_root(solver):
+    from animlib import models
+
+    sk = models.arm(lengths=(0.3, 0.0, 0.25))
+    for target in ([0.0, 0.0, 0.0], [0.2, 0.3, 0.1], [5.0, 0.0, 0.0]):
+        r = solver(sk, target, end="hand")
+        assert np.all(np.isfinite(r.pose.rotation))
+        assert np.allclose(np.linalg.norm(r.pose.rotation, axis=-1), 1.0)
+        m = forward_kinematics(sk, r.pose)
+        err = np.linalg.norm(m[-1, :3, 3] - target)
+        assert np.isclose(err, r.error, atol=1e-9)
+        assert bool(r.converged) == (0.05 <= np.linalg.norm(target) <= 0.55)
+
+
+def test_chain_without_dofs_and_fixed_export():
+    ch = ik.Chain(np.array([[0, 0, 0], [1.0, 0, 0]]), [ik.Fixed(), ik.Fixed()])
+    for solver in (ik.ccd, ik.dls, ik.fabrik):
+        r = solver(ch, [0.0, 1.0, 0.0], max_iter=5)
+        assert not r.converged and np.isclose(r.error, np.sqrt(2.0))
+    assert "Fixed" in ik.__all__

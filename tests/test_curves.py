@@ -287,6 +287,22 @@ def test_kb_continuity_breaks_c1_only_where_nonzero():
     assert jump[1] > 0.1
 
 
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 10_000), st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1))
+def test_kb_derivative_jump_is_continuity_times_chord_difference(seed, t, c, b):
+    # out - in = (1-T)/2 [(1+B)·2C·back - (1-B)·2C·fwd]: zero exactly when C = 0 (or T = 1)
+    p = random_points(4, 2, seed)
+    kb = curves.KochanekBartels(p, t, c, b)
+    back, fwd = p[1:3] - p[0:2], p[2:4] - p[1:3]
+    expected = (1 - t) * c * ((1 + b) * back - (1 - b) * fwd)
+    before, after = one_sided(kb, np.array([1.0, 2.0]), 1)
+    np.testing.assert_allclose(after - before, expected, atol=1e-5)
+    smooth = curves.KochanekBartels(p, t, 0.0, b)
+    before, after = one_sided(smooth, np.array([1.0, 2.0]), 1)
+    np.testing.assert_allclose(after, before, atol=1e-5)
+    np.testing.assert_allclose(kb.evaluate(kb.grid), p, atol=1e-12)
+
+
 def test_kb_tension_one_stops_at_key():
     p = random_points(4, 2, 14)
     kb = curves.KochanekBartels(p, tension=[0, 1, 0, 0])

@@ -200,7 +200,7 @@ class _PiecewiseCubic:
             seg = np.clip(x.astype(np.intp), 0, s - 1)   # t >= g[0]: truncation is floor
             return seg, x - seg
         seg = np.clip(np.searchsorted(g, t, side="right") - 1, 0, s - 1)
-        return seg, (t - g[seg]) * self._inv_h[seg]
+        return seg, (t - np.take(g, seg)) * np.take(self._inv_h, seg)
 
     def _check_t(self, t):
         return _check_range(t, "t", self._grid[0], self._grid[-1])
@@ -221,9 +221,9 @@ class _PiecewiseCubic:
             if i < last:
                 out *= u
         if derivative == 1:
-            out *= self._inv_h[seg]
+            out *= np.take(self._inv_h, seg)
         elif derivative == 2:
-            out *= self._inv_h[seg] ** 2
+            out *= np.take(self._inv_h, seg) ** 2
         return out.T.reshape(shape + (out.shape[0],))
 
     def evaluate(self, t, derivative=0):

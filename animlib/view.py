@@ -226,6 +226,12 @@ class SliderView:
     jupyter_backend : str, optional
         ``"static"`` or ``"trame"``; default :func:`backend`.
 
+    An exception in ``update`` raised by a slider move is shown under the
+    sliders; one raised by :meth:`set` propagates.  Slider changes that arrive on
+    another thread (JupyterLab can deliver widget messages on a kernel subshell)
+    are rendered on the thread and event loop that built the view, because VTK's
+    OpenGL context belongs to that thread.
+
     Attributes
     ----------
     widget : ipywidgets.VBox
@@ -293,14 +299,18 @@ class SliderView:
                 self._pending = True
             self._loop.call_soon_threadsafe(self._scheduled_refresh)
             return
-        self._refresh()
+        self._safe_refresh()
 
     def _scheduled_refresh(self) -> None:
         with self._lock:
             self._pending = False
+        self._safe_refresh()
+
+    def _safe_refresh(self) -> None:
+        # A slider callback has nobody to raise to: show the error under the sliders.
         try:
             self._refresh()
-        except Exception as exc:  # a loop callback has nobody to raise to: show it
+        except Exception as exc:
             self.label.value = f"<b>update failed: {type(exc).__name__}: {exc}</b>"
 
     def _refresh(self) -> None:

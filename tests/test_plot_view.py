@@ -184,6 +184,15 @@ def test_slider_view_updates_picture_and_label():
     assert _diff(first, again) < 1e-9 and sv.values == {"degrees": 0}
     with pytest.raises(ValueError, match="unknown slider 'angle'"):
         sv.set(angle=3)
+    def broken(p, degrees):
+        raise RuntimeError("boom")
+
+    sv._update = broken
+    sv.sliders["degrees"].value = 45                  # a slider move: shown, not raised
+    assert "update failed: RuntimeError: boom" in sv.label.value
+    with pytest.raises(RuntimeError, match="boom"):   # a programmatic set: raised
+        sv.set(degrees=10)
+    sv._update = update
     bundle = sv._repr_mimebundle_()
     assert "application/vnd.jupyter.widget-view+json" in bundle
     assert bundle["image/png"][:8] == b"\x89PNG\r\n\x1a\n"

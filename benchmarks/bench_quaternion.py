@@ -1,6 +1,7 @@
 """Benchmark animlib.quaternion against scipy, numpy-quaternion and pytransform3d.
 
-Measures, in one run and on the same inputs, the best of several repeats of
+Measures, in one run and on the same inputs, the best of several repeats
+(CPU time of this process by default, ``--clock wall`` for elapsed time) of
 
 * composition of 10⁶ pairs (Hamilton product),
 * rotation of 10⁶ vectors by 10⁶ quaternions (one each),
@@ -20,8 +21,12 @@ What is compared, exactly
 * scipy's ``Slerp`` interpolates along one sequence of keys. For 10⁶ pairs it
   gets the sequence ``k_0 .. k_N`` (N + 1 keys at times 0..N) and the times
   ``i + t_i``: segment ``i`` is the pair ``(k_i, k_{i+1})``. animlib gets
-  ``slerp(k[:-1], k[1:], t)``: the same 10⁶ interpolations. A second scipy row
-  uses the batched ``r0 * Rotation.from_rotvec(t * (r0.inv() * r1).as_rotvec())``.
+  ``slerp(k[:-1], k[1:], t)``: the same 10⁶ interpolations. ``Slerp``'s
+  constructor already computes the relative rotation of every segment (half of
+  the work), so the row the target is checked against is "construct + call",
+  which starts from the same raw keys as animlib; "call only" is printed too.
+  A third scipy row uses the batched
+  ``r0 * Rotation.from_rotvec(t * (r0.inv() * r1).as_rotvec())``.
 * numpy-quaternion's ``slerp_vectorized`` does not take the shortest path; our
   slerp does (the flip is included in our time).
 * pytransform3d has no batched vector rotation by quaternions; its row is
@@ -29,7 +34,7 @@ What is compared, exactly
 
 Targets (checked with the full sizes; the script exits with status 1 if one
 fails): composition ≥ 10× scipy and within 4× of numpy-quaternion; slerp of
-pairs ≥ 8× scipy ``Slerp``; vector rotation and matrix → quaternion ≥ 1.2×
+pairs ≥ 8× scipy ``Slerp`` (construct + call); vector rotation and matrix → quaternion ≥ 1.2×
 scipy.
 
 Usage::
@@ -48,22 +53,22 @@ import numpy as np
 from animlib import quaternion as quat
 
 
-def _best(funcs: dict, repeats: int) -> dict:
-    """Best wall time of each callable over ``repeats`` interleaved rounds."""
+def _best(funcs: dict, repeats: int, clock) -> dict:
+    """Best time of each callable over ``repeats`` interleaved rounds."""
     best = {name: np.inf for name in funcs}
     slow = set()
     for name, f in funcs.items():          # warm-up (allocator, caches, imports)
-        t0 = time.perf_counter()
+        t0 = clock()
         f()
-        if time.perf_counter() - t0 > 1.0:  # a peer slower than 1 s: time it once more only
+        if clock() - t0 > 1.0:              # a peer slower than 1 s: time it once more only
             slow.add(name)
     for r in range(repeats):
         for name, f in funcs.items():
             if name in slow and r > 0:
                 continue
-            t0 = time.perf_counter()
+            t0 = clock()
             f()
-            best[name] = min(best[name], time.perf_counter() - t0)
+            best[name] = min(best[name], clock() - t0)
     return best
 
 
@@ -71,6 +76,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="100x smaller sizes; no target check")
     ap.add_argument("--repeats", type=int, default=None, help="repeats (default 7, quick 3)")
+    ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
+                    help="cpu: this process's CPU time (default; robust on a shared machine, "
+                         "all contenders are single-threaded); wall: elapsed time")
     args = ap.parse_args(argv)
 
     import quaternion as npq                       # numpy-quaternion
@@ -80,6 +88,7 @@ def main(argv=None) -> int:
     n = 10**4 if args.quick else 10**6
     n_mat = 10**3 if args.quick else 10**5
     repeats = args.repeats or (3 if args.quick else 7)
+    clock = time.process_time if args.clock == "cpu" else time.perf_counter
     rng = np.random.default_rng(0)
 
     p, q = quat.random(n, rng), quat.random(n, rng)
@@ -91,7 +100,8 @@ def main(argv=None) -> int:
 
     sp, sq = Rotation.from_quat(quat.to_xyzw(p)), Rotation.from_quat(quat.to_xyzw(q))
     s_k0, s_k1 = Rotation.from_quat(quat.to_xyzw(k0)), Rotation.from_quat(quat.to_xyzw(k1))
-    s_slerp = Slerp(np.arange(n + 1.0), Rotation.from_quat(quat.to_xyzw(keys)))
+    s_keys, s_key_times = Rotation.from_quat(quat.to_xyzw(keys)), np.arange(n + 1.0)
+    s_slerp = Slerp(s_key_times, s_keys)
     s_times = np.arange(n) + t
     s_pair = Slerp([0.0, 1.0], Rotation.from_quat(quat.to_xyzw(keys[:2])))
     q_xyzw = quat.to_xyzw(q)
@@ -123,7 +133,9 @@ def main(argv=None) -> int:
         }),
         ("slerp, N pairs at N parameters", n, {
             "animlib slerp": lambda: quat.slerp(k0, k1, t),
-            "scipy Slerp (N+1 keys)": lambda: s_slerp(s_times),
+            "scipy Slerp (N+1 keys), construct + call":
+                lambda: Slerp(s_key_times, s_keys)(s_times),
+            "scipy Slerp (N+1 keys), call only": lambda: s_slerp(s_times),
             "scipy Rotation batched formula": s_batched_slerp,
             "numpy-quaternion slerp_vectorized":
                 lambda: np.slerp_vectorized(np_k0, np_k1, t),
@@ -144,9 +156,10 @@ def main(argv=None) -> int:
 
     results = {}
     print(f"animlib.quaternion benchmark ({'quick' if args.quick else 'full'}; "
-          f"best of {repeats}; ratio = peer time / animlib time, >1 means animlib is faster)")
+          f"{args.clock} time, best of {repeats}; ratio = peer time / animlib time, "
+          f">1 means animlib is faster)")
     for title, size, funcs in groups:
-        best = _best(funcs, repeats)
+        best = _best(funcs, repeats, clock)
         ours = next(iter(best.values()))
         print(f"\n{title} (n = {size:.0e})")
         print(f"  {'':46s} {'time [ms]':>10s} {'ratio':>8s}")
@@ -158,7 +171,7 @@ def main(argv=None) -> int:
     targets = [
         ("composition", "scipy Rotation p * q", ">=", 10.0),
         ("composition", "numpy-quaternion p * q", ">=", 0.25),   # within 4x of its C ufunc
-        ("slerp, N pairs at N parameters", "scipy Slerp (N+1 keys)", ">=", 8.0),
+        ("slerp, N pairs at N parameters", "scipy Slerp (N+1 keys), construct + call", ">=", 8.0),
         ("vector rotation", "scipy Rotation.apply", ">=", 1.2),
         ("matrix -> quaternion", "scipy Rotation.from_matrix", ">=", 1.2),
     ]

@@ -592,3 +592,66 @@ def test_angle_between_is_angle_of_relative_rotation(p, q):
     _, angle = quat.to_axis_angle(quat.mul(quat.conj(p), q))
     np.testing.assert_allclose(quat.angle_between(p, q), angle, atol=1e-12)
     np.testing.assert_allclose(quat.angle_between(p, q), quat.angle_between(q, p), atol=1e-12)
+
+
+# --------------------------------------------------------------------------- cache blocking
+
+@pytest.fixture
+def small_blocks(monkeypatch):
+    """Make the blocked code path run on small arrays (blocks of 64 elements)."""
+    monkeypatch.setattr(quat, "_BLOCK", 64)
+    return 64
+
+
+def test_blocked_results_equal_unblocked(small_blocks):
+    rng = np.random.default_rng(16)
+    n = 5 * small_blocks + 17                        # several blocks and a ragged last one
+    p, q = quat.random(n, rng), quat.random(n, rng)
+    v, t = rng.normal(size=(n, 3)), rng.random(n)
+    np.testing.assert_array_equal(quat.mul(p, q), quat._mul(p, q))
+    np.testing.assert_array_equal(quat.rotate(q, v), quat._rotate(q, v))
+    np.testing.assert_array_equal(quat.slerp(p, q, t), quat._slerp(p, q, t, True))
+    np.testing.assert_array_equal(quat.slerp(p, q, t, shortest=False),
+                                  quat._slerp(p, q, t, False))
+    # leading shape (a, b), broadcast single arguments, and mixed shapes that are not blocked
+    p2, q2 = p[:-1].reshape(6, -1, 4), q[:-1].reshape(6, -1, 4)
+    np.testing.assert_array_equal(quat.mul(p2, q2), quat._mul(p2, q2))
+    np.testing.assert_array_equal(quat.mul(p[0], q), quat._mul(p[0], q))
+    np.testing.assert_array_equal(quat.rotate(q, v[0]), quat._rotate(q, v[0]))
+    np.testing.assert_array_equal(quat.slerp(p[0], q[0], t), quat._slerp(p[0], q[0], t, True))
+    np.testing.assert_array_equal(quat.slerp(p, q, 0.25), quat._slerp(p, q, 0.25, True))
+    outer = quat.mul(p[:40, None], q[None, :40])
+    assert outer.shape == (40, 40, 4)
+    np.testing.assert_array_equal(outer[3, 7], quat._mul(p[3], q[7]))
+
+
+def test_blocked_errors_name_the_global_index(small_blocks):
+    n = 4 * small_blocks
+    q = quat.identity(n)
+    q[3 * small_blocks + 5] = [2.0, 0, 0, 0]
+    with pytest.raises(ValueError, match=rf"q: quaternion at index \[{3 * small_blocks + 5}\]"):
+        quat.rotate(q, np.ones((n, 3)))
+    with pytest.raises(ValueError, match=rf"q: quaternion at index \[{3 * small_blocks + 5}\]"):
+        quat.slerp(quat.identity(n), q, 0.5)
+    v = np.ones((n, 3))
+    v[2 * small_blocks + 1, 2] = np.nan
+    bad = 2 * small_blocks + 1
+    with pytest.raises(ValueError, match=rf"v: non-finite .* at index \[{bad}, 2\]"):
+        quat.rotate(quat.identity(n), v)
+    p = quat.identity(n)
+    p[n - 1, 0] = np.inf
+    with pytest.raises(ValueError, match=rf"p: non-finite .* at index \[{n - 1}, 0\]"):
+        quat.mul(p, quat.identity(n))
+    with pytest.raises(ValueError, match="p: non-finite"):
+        quat.slerp(p, quat.identity(n), 0.5)
+
+
+def test_blocked_path_at_full_size_against_scipy():
+    rng = np.random.default_rng(17)
+    n = 2 * quat._BLOCK + 1001
+    p, q, v = quat.random(n, rng), quat.random(n, rng), rng.normal(size=(n, 3))
+    same_rotation(quat.mul(p, q), quat.from_xyzw((sp(p) * sp(q)).as_quat()), atol=1e-14)
+    np.testing.assert_allclose(quat.rotate(q, v), sp(q).apply(v), atol=1e-13)
+    t = rng.random(n)
+    r = quat.slerp(p, q, t)
+    np.testing.assert_allclose(quat.angle_between(p, r), t * quat.angle_between(p, q), atol=1e-9)

@@ -13,6 +13,9 @@ Conventions
   ``-q`` when ``dot(p, q) < 0``.
 * Angles are in radians.
 * Every function broadcasts over the leading axes of its arguments.
+* The hot paths (:func:`mul`, :func:`rotate`, :func:`slerp`) evaluate long
+  arrays in cache-sized blocks of 8192 elements, each block fully vectorised
+  (see ``_blocked``); results are identical to one pass.
 
 Which functions need unit quaternions
 -------------------------------------
@@ -201,15 +204,35 @@ def identity(shape=()) -> np.ndarray:
 
 
 def add(p, q) -> np.ndarray:
-    """Component-wise sum ``p + q`` of quaternions of shape ``(..., 4)`` (broadcasts)."""
+    """Component-wise sum ``p + q`` ("součet po složkách").
+
+    Parameters
+    ----------
+    p, q : array_like, shape (..., 4)
+        Any finite quaternions; leading axes broadcast.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+    """
     return _arr(p, "p") + _arr(q, "q")
 
 
 def dot(p, q) -> np.ndarray:
-    """Component-wise (4D) dot product, shape ``(...)``.
+    """Component-wise (4D) dot product ``w1 w2 + x1 x2 + y1 y2 + z1 z2``.
 
-    For unit quaternions ``dot(p, q) = cos(θ/2)`` where θ is the angle of the
-    rotation taking ``p`` to ``q``; its sign tells which of ``q``, ``-q`` is nearer.
+    For unit quaternions ``|dot(p, q)| = cos(θ/2)`` where θ is the angle of the
+    rotation taking ``p`` to ``q``; a negative sign says that ``-q`` is nearer
+    to ``p`` than ``q`` on the 4D sphere (the shortest-path test).
+
+    Parameters
+    ----------
+    p, q : array_like, shape (..., 4)
+        Any finite quaternions; leading axes broadcast.
+
+    Returns
+    -------
+    ndarray, shape (...)
     """
     p, q = _arr(p, "p"), _arr(q, "q")
     return np.einsum("...i,...i->...", *np.broadcast_arrays(p, q))
@@ -264,7 +287,17 @@ def mul(p, q) -> np.ndarray:
 
 
 def conj(q) -> np.ndarray:
-    """Conjugate ``q* = (r, -v)``: the inverse rotation for unit ``q``."""
+    """Conjugate ``q* = (r, -v)``: for unit ``q`` the inverse (opposite) rotation.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Any finite quaternions.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+    """
     q = _arr(q, "q")
     out = -q
     out[..., 0] = q[..., 0]
@@ -272,12 +305,37 @@ def conj(q) -> np.ndarray:
 
 
 def norm(q) -> np.ndarray:
-    """Euclidean norm ``|q| = sqrt(w² + x² + y² + z²)``, shape ``(...)``."""
+    """Euclidean norm ``|q| = sqrt(w² + x² + y² + z²)``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Any finite quaternions.
+
+    Returns
+    -------
+    ndarray, shape (...)
+    """
     return np.sqrt(_sqnorm(_arr(q, "q")))
 
 
 def inv(q) -> np.ndarray:
-    """Inverse ``q⁻¹ = q* / |q|²`` of a non-zero quaternion (``ValueError`` for zero)."""
+    """Inverse ``q⁻¹ = q* / |q|²``, so that ``q q⁻¹ = q⁻¹ q = 1``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Non-zero finite quaternions (for unit ones this is :func:`conj`).
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+
+    Raises
+    ------
+    ValueError
+        If some ``q`` is zero (``|q|²`` is 0 in floating point).
+    """
     q = _arr(q, "q")
     n2 = _sqnorm(q)
     _require_nonzero(n2, "q")
@@ -287,7 +345,23 @@ def inv(q) -> np.ndarray:
 
 
 def normalize(q) -> np.ndarray:
-    """Scale a non-zero quaternion to unit length (``ValueError`` for zero)."""
+    """Scale quaternions to unit length, ``q / |q|``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Non-zero finite quaternions.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        Unit quaternions (``|norm - 1|`` within a few ulps).
+
+    Raises
+    ------
+    ValueError
+        If some ``q`` is zero: a zero quaternion has no direction to keep.
+    """
     q = _arr(q, "q")
     n2 = _sqnorm(q)
     _require_nonzero(n2, "q")
@@ -419,10 +493,22 @@ def rotate(q, v) -> np.ndarray:
 
 
 def rotate_sandwich(q, v) -> np.ndarray:
-    """Rotate vector(s) ``v`` literally as ``q (0, v) q*`` (the lecture's formula).
+    """Rotate vector(s) ``v`` literally as ``v' = q (0, v) q*`` (the lecture's formula).
 
-    Same arguments and result as :func:`rotate`; kept for teaching and as a
-    second implementation in the tests.
+    Two Hamilton products per vector; kept for teaching and as a second
+    implementation in the tests. :func:`rotate` gives the same result faster.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Unit quaternion(s) (tolerance ``UNIT_TOLERANCE``).
+    v : array_like, shape (..., 3)
+        Vectors; leading axes broadcast with ``q``'s.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        The vector part of ``q (0, v) q*`` (its scalar part is 0).
     """
     q = _arr(q, "q", finite=False)
     v = _arr(v, "v", (3,))
@@ -558,6 +644,12 @@ def from_euler(angles, order: str = "xyz", extrinsic: bool = False) -> np.ndarra
     Returns
     -------
     ndarray, shape (..., 4)
+        Unit quaternion(s).
+
+    Raises
+    ------
+    ValueError
+        For an ``order`` that is not one of the 12, or ``angles`` not of shape (..., 3).
     """
     i, j, k = _parse_order(order)
     a = _arr(angles, "angles", (3,))
@@ -791,8 +883,22 @@ def _slerp_antipodal(p, q, t, anti, out):
 def exp(q) -> np.ndarray:
     """Quaternion exponential ``e^(w, v) = e^w (cos|v|, v sin|v| / |v|)``.
 
-    Any finite quaternion. For a pure quaternion ``(0, φ/2 a)`` the result is the
-    unit quaternion of the rotation by φ about ``a``.
+    For a pure quaternion ``(0, φ/2 · a)`` with unit ``a`` the result is the unit
+    quaternion of the rotation by φ about ``a``; ``sin|v| / |v|`` is evaluated
+    as ``sinc``, exact at ``v = 0``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Any finite quaternions.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+
+    See Also
+    --------
+    log, from_rotation_vector
     """
     q = _arr(q, "q")
     v = q[..., 1:]
@@ -807,11 +913,28 @@ def exp(q) -> np.ndarray:
 def log(q) -> np.ndarray:
     """Quaternion logarithm ``log q = (ln|q|, v/|v| · atan2(|v|, w))``.
 
-    Any non-zero quaternion (zero raises ``ValueError``). For unit ``q`` the
-    scalar part is 0 and the vector part is ``φ/2 · a``, with the half-angle in
-    ``[0, π]`` (``q`` and ``-q`` have different logarithms). For a negative real
-    ``q = (w < 0, 0, 0, 0)`` the direction is not defined; ``(1, 0, 0)`` is used.
-    Inverse of :func:`exp` on the principal branch.
+    The inverse of :func:`exp` on the principal branch (vector part of length
+    at most π).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Non-zero finite quaternions; unit ones need not be flagged as such.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        For unit ``q`` the scalar part is 0 and the vector part is ``φ/2 · a``
+        (half the rotation angle times the axis), the half-angle in ``[0, π]``:
+        ``q`` and ``-q`` have different logarithms (use
+        :func:`to_rotation_vector` for one that treats them alike). For a
+        negative real ``q = (w < 0, 0, 0, 0)`` the direction is undefined and
+        ``(1, 0, 0)`` is used.
+
+    Raises
+    ------
+    ValueError
+        If some ``q`` is zero (its logarithm is -∞).
     """
     q = _arr(q, "q")
     n2 = _sqnorm(q)
@@ -832,9 +955,18 @@ def log(q) -> np.ndarray:
 
 
 def from_rotation_vector(r) -> np.ndarray:
-    """Unit quaternion of rotation vector(s) ``r = φ a`` (angle times unit axis), shape (..., 3).
+    """Unit quaternion of rotation vector(s) ``r = φ a`` (angle times unit axis).
 
     Equal to ``exp((0, r/2))``; the zero vector gives the identity.
+
+    Parameters
+    ----------
+    r : array_like, shape (..., 3)
+        Rotation vectors, length in radians.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
     """
     r = _arr(r, "r", (3,))
     pure = np.zeros(r.shape[:-1] + (4,))
@@ -843,9 +975,18 @@ def from_rotation_vector(r) -> np.ndarray:
 
 
 def to_rotation_vector(q) -> np.ndarray:
-    """Rotation vector ``φ a`` (shape (..., 3)) of unit quaternion(s), with ``φ`` in ``[0, π]``.
+    """Rotation vector ``φ a`` of unit quaternion(s), with ``φ`` in ``[0, π]``.
 
     ``q`` and ``-q`` give the same vector (the one with ``w >= 0`` is used).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Unit quaternion(s) (tolerance ``UNIT_TOLERANCE``).
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
     """
     q = _arr(q, "q", finite=False)
     _require_unit(q, "q")
@@ -858,11 +999,22 @@ def angle_between(p, q) -> np.ndarray:
 
     ``2 atan2(|vec(p* q)|, |scal(p* q)|)``, which is scale-invariant, so any
     non-zero quaternions are accepted (zero raises ``ValueError``). Accurate for
-    tiny angles, unlike ``2 acos|dot|``.
+    tiny angles, unlike ``2 acos|dot|``. This is the checker's rotation metric.
+
+    Parameters
+    ----------
+    p, q : array_like, shape (..., 4)
+        Non-zero finite quaternions; leading axes broadcast.
 
     Returns
     -------
     ndarray, shape (...)
+        Angle in radians.
+
+    Raises
+    ------
+    ValueError
+        If some ``p`` or ``q`` is zero.
     """
     p, q = _arr(p, "p"), _arr(q, "q")
     _require_nonzero(_sqnorm(p), "p")
@@ -875,13 +1027,35 @@ def angle_between(p, q) -> np.ndarray:
 # --------------------------------------------------------------------------- conversions
 
 def from_xyzw(q) -> np.ndarray:
-    """Reorder scalar-last ``(x, y, z, w)`` (glTF, scipy's default) to ``(w, x, y, z)``."""
+    """Reorder scalar-last ``(x, y, z, w)`` (glTF, scipy's default) to ``(w, x, y, z)``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternions stored scalar last.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        The same quaternions, scalar first (a new array).
+    """
     q = _arr(q, "q")
     return np.concatenate([q[..., 3:], q[..., :3]], axis=-1)
 
 
 def to_xyzw(q) -> np.ndarray:
-    """Reorder ``(w, x, y, z)`` to scalar-last ``(x, y, z, w)`` (glTF, scipy's default)."""
+    """Reorder ``(w, x, y, z)`` to scalar-last ``(x, y, z, w)`` (glTF, scipy's default).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternions in this library's order.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        The same quaternions, scalar last (a new array).
+    """
     q = _arr(q, "q")
     return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
 

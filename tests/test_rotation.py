@@ -133,3 +133,67 @@ def test_bad_input():
         rot.orthonormalize(np.ones((3, 3)), method="gram-schmidt")
     with pytest.raises(ValueError, match="m: non-finite"):
         rot.orthonormalize(np.full((3, 3), np.inf))
+
+
+# --------------------------------------------------------------------------- properties
+
+@given(angles, angles)
+def test_2d_is_the_3d_rotation_about_z(a, b):
+    m3 = rot.matrix_3d([0.0, 0.0, 1.0], a)
+    np.testing.assert_allclose(m3[:2, :2], rot.matrix_2d(a), atol=1e-15)
+    np.testing.assert_allclose(m3[2], [0.0, 0.0, 1.0], atol=1e-15)
+    np.testing.assert_allclose(rot.matrix_2d(a) @ rot.matrix_2d(b), rot.matrix_2d(a + b),
+                               atol=1e-13)
+
+
+@given(axes, angles, axes, angles)
+def test_products_of_rotations_are_rotations(a1, t1, a2, t2):
+    m = rot.matrix_3d(a1, t1) @ rot.matrix_3d(a2, t2)
+    assert rot.is_rotation(m, tol=1e-12)
+    np.testing.assert_allclose(rot.matrix_3d(a1, t1) @ rot.matrix_3d(a1, -t1), np.eye(3),
+                               atol=1e-14)
+
+
+@given(axes, angles)
+def test_rodrigues_fixes_the_axis_and_turns_the_right_way(axis, angle):
+    m = rot.matrix_3d(axis, angle)
+    a = axis / np.linalg.norm(axis)
+    np.testing.assert_allclose(m @ a, a, atol=1e-14)
+    # right-hand rule: a vector u orthogonal to a goes to cos u + sin (a x u)
+    u = np.cross(a, [1.0, 0, 0] if abs(a[0]) < 0.9 else [0, 1.0, 0])
+    u /= np.linalg.norm(u)
+    np.testing.assert_allclose(m @ u, np.cos(angle) * u + np.sin(angle) * np.cross(a, u),
+                               atol=1e-14)
+
+
+@given(arrays(np.float64, (3, 3), elements=st.floats(-2, 2, allow_nan=False)))
+def test_orthonormalize_gives_rotations_and_is_idempotent(m):
+    if abs(np.linalg.det(m)) < 1e-3:
+        return                                    # rank-deficient: no unique nearest rotation
+    r = rot.orthonormalize(m)
+    assert rot.is_rotation(r, tol=1e-10)
+    np.testing.assert_allclose(rot.orthonormalize(r), r, atol=1e-12)
+    g = rot.orthonormalize(m, method="gram-schmidt")
+    assert rot.is_rotation(g, tol=1e-9)
+    # Gram-Schmidt keeps the direction of the first column
+    np.testing.assert_allclose(g[:, 0], m[:, 0] / np.linalg.norm(m[:, 0]), atol=1e-9)
+
+
+def test_orthonormalize_batches_2d_and_3d():
+    rng = np.random.default_rng(5)
+    m = rot.matrix_3d(rng.normal(size=(4, 5, 3)), rng.uniform(-3, 3, (4, 5)))
+    noisy = m + 1e-6 * rng.normal(size=m.shape)
+    for method in ("svd", "gram-schmidt"):
+        r = rot.orthonormalize(noisy, method=method)
+        assert r.shape == (4, 5, 3, 3)
+        assert rot.is_rotation(r, tol=1e-12).all()
+        np.testing.assert_allclose(r, m, atol=1e-5)
+    m2 = rot.matrix_2d(rng.uniform(-3, 3, 6)) * 1.01
+    assert rot.is_rotation(rot.orthonormalize(m2), tol=1e-12).all()
+
+
+def test_matrix_to_axis_angle_matches_scipy_rotvec():
+    r = SR.random(500, random_state=6)
+    axis, angle = rot.matrix_to_axis_angle(r.as_matrix())
+    np.testing.assert_allclose(axis * angle[:, None], r.as_rotvec(), atol=1e-12)
+    assert axis.shape == (500, 3) and angle.shape == (500,)

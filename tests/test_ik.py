@@ -560,3 +560,43 @@ def test_chain_without_dofs_and_fixed_export():
         r = solver(ch, [0.0, 1.0, 0.0], max_iter=5)
         assert not r.converged and np.isclose(r.error, np.sqrt(2.0))
     assert "Fixed" in ik.__all__
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-2, 2), min_size=12, max_size=12),
+       st.lists(st.floats(-5, 5), min_size=3, max_size=3),
+       st.lists(st.floats(0, 3), min_size=4, max_size=4),
+       st.sampled_from(["ccd", "ccd_textbook", "dls", "fabrik"]))
+def test_property_any_chain_any_target_finite_and_within_limits(offs, target, widths, name):
+    offsets = np.concatenate([[[0.0, 0, 0]], np.reshape(offs, (4, 3))])
+    if name == "fabrik":
+        chain = ik.Chain(offsets, cone=np.concatenate([[np.inf], widths]))
+    else:
+        axes = ["x", "y", "z", "y"]
+        chain = ik.Chain(offsets, [ik.Hinge(AX[a], -w, w) for a, w in zip(axes, widths,
+                                                                            strict=True)]
+                         + [ik.Fixed()])
+    solver = {"ccd": ik.ccd, "ccd_textbook": textbook_ccd, "dls": ik.dls,
+              "fabrik": ik.fabrik}[name]
+    r = solver(chain, target, max_iter=30)
+    assert np.all(np.isfinite(r.angles)) and np.all(np.isfinite(r.positions))
+    assert np.isfinite(r.error) and r.history.shape[0] >= 1
+    assert np.all(ik.limit_violation(chain, r.angles) == 0.0)
+    assert np.isclose(r.error, np.linalg.norm(r.positions[-1] - target))
+    assert bool(r.converged) == bool(r.error <= 1e-4)
+
+
+def test_dls_position_and_rotation_on_a_skeleton():
+    sk = arm_skeleton()
+    rng = np.random.default_rng(8)
+    rot = sk.bind.rotation.copy()
+    rot[1:3] = quat.normalize(rot[1:3] + 0.3 * rng.normal(size=(2, 4)) * [0, 1, 1, 1])
+    pose = sk.bind.replace(rotation=rot)                 # shoulder and elbow turned
+    goal = forward_kinematics(sk, pose)[3]
+    g = quat.from_matrix(goal[:3, :3])
+    r = ik.dls(sk, goal[:3, 3], target_rotation=g, end="wrist", start="shoulder",
+               joints={"shoulder": ik.Ball(), "elbow": ik.Ball()}, max_iter=300, rot_tol=1e-6)
+    m = forward_kinematics(sk, r.pose)[3]
+    assert r.converged
+    assert np.linalg.norm(m[:3, 3] - goal[:3, 3]) <= 1e-4
+    assert quat.angle_between(quat.from_matrix(m[:3, :3]), g) <= 1e-5

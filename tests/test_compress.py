@@ -1,0 +1,156 @@
+"""Tests of animlib.compress: shell metric, quantisation, key reduction, compress/sample, report."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from animlib import compress as cz
+from animlib import models
+from animlib import quaternion as quat
+from animlib.skeleton import Pose
+
+CMU_TO_METRES = 0.056444
+
+
+@pytest.fixture(scope="module")
+def sk():
+    return models.humanoid()
+
+
+@pytest.fixture(scope="module")
+def walk_dense(sk):
+    t, pose = models.walk().to_dense(60.0, sk)
+    return pose
+
+
+def test_shell_error_zero_for_equal_poses_and_rotation_lever(sk):
+    p = sk.rest_pose((3,))
+    assert np.all(cz.shell_error(sk, p, p) == 0)
+    # turning the root by a small angle moves a vertex at distance r by about angle · r
+    a = 1e-4
+    q = p.rotation.copy()
+    q[:, 0] = quat.from_axis_angle([0, 1, 0], a)
+    e = cz.shell_error(sk, p, p.replace(rotation=q))
+    pos = sk.bind_positions()
+    hand = sk.index("l_hand")   # on the +x axis: its farthest vertex is 3 cm further out
+    assert e[0, hand] == pytest.approx(a * (pos[hand, 0] + 0.03), rel=1e-3)
+    assert e[0, 0] == pytest.approx(a * 0.03, rel=1e-3)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(6, 20))
+def test_smallest_three_round_trip_error_bound(seed, bits):
+    q = quat.random(200, np.random.default_rng(seed))
+    back = cz.dequantize_rotations(*cz.quantize_rotations(q, bits), bits)
+    step = np.sqrt(2) / ((1 << bits) - 1)
+    # each stored component is off by at most step/2; the angle by ~ 2·√3·step/2 (+ the
+    # rebuilt component)
+    assert np.max(quat.angle_between(q, back)) <= 4 * step
+    np.testing.assert_allclose(np.linalg.norm(back, axis=-1), 1.0, atol=1e-12)
+
+
+def test_smallest_three_at_the_edges():
+    q = np.array([[1.0, 0, 0, 0], [0, 0, 0, -1.0], [0.5, 0.5, -0.5, 0.5],
+                  [np.sqrt(0.5), -np.sqrt(0.5), 0, 0]])
+    back = cz.dequantize_rotations(*cz.quantize_rotations(q, 12), 12)
+    assert np.max(quat.angle_between(q, back)) < 1e-3
+    with pytest.raises(ValueError, match="bits"):
+        cz.quantize_rotations(q, 40)
+
+
+def test_range_quantisation_round_trip():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(4, 50, 3)) * [1, 10, 0]     # one constant component
+    codes, lo, ext = cz.quantize_range(x, 10)
+    back = cz.dequantize_range(codes, 10, lo, ext)
+    assert np.all(np.abs(back - x) <= 0.5 * ext[:, None] / 1023 + 1e-6 * np.abs(x).max())
+
+
+def test_reduce_keys_within_tolerance_and_few_keys_for_smooth_data():
+    F = 200
+    t = np.linspace(0, 2 * np.pi, F)
+    x = np.stack([np.sin(t), np.cos(2 * t), 0.1 * t], axis=-1)[None]   # (1, F, 3)
+    counts = []
+    for tol in (1e-2, 1e-3, 1e-4):
+        mask, err = cz.reduce_keys("translation", x, x, np.array([tol]))
+        assert err.max() <= tol
+        assert mask[0, 0] and mask[0, -1]
+        counts.append(mask.sum())
+    assert counts[0] < F / 4 and counts[0] < counts[1] <= counts[2]
+    # noise cannot be reduced: nearly every frame stays a key
+    noisy = x + np.random.default_rng(1).normal(scale=1e-3, size=x.shape)
+    mask, err = cz.reduce_keys("translation", noisy, noisy, np.array([1e-5]))
+    assert err.max() <= 1e-5 and mask.sum() > 0.8 * F
+
+
+def test_cubic_through_all_keys_is_the_data():
+    x = np.random.default_rng(2).normal(size=(3, 30, 4))
+    np.testing.assert_allclose(cz.cubic_through_keys(x, np.ones((3, 30), bool)), x)
+
+
+@pytest.mark.parametrize("tol", [1e-3, 1e-4])
+def test_compress_procedural_walk_within_tolerance(sk, walk_dense, tol):
+    c = cz.compress(sk, walk_dense, 60.0, tolerance=tol)
+    assert c.max_error <= tol
+    back = c.decompress()
+    err = cz.shell_error(sk, walk_dense, back)
+    assert err.max() <= tol and err.max() == pytest.approx(c.max_error)
+    assert c.ratio > 10            # smooth procedural data compresses well
+    assert c.nbytes() < c.raw_nbytes()
+
+
+def test_coarser_tolerance_gives_a_smaller_clip(sk, walk_dense):
+    sizes = [cz.compress(sk, walk_dense, 60.0, tolerance=t).nbytes() for t in (1e-2, 1e-3, 1e-4)]
+    assert sizes[0] < sizes[1] < sizes[2]
+
+
+def test_sample_between_frames_and_clamped(sk, walk_dense):
+    c = cz.compress(sk, walk_dense, 60.0, tolerance=1e-4)
+    p = c.sample(np.array([[0.0, 0.5 / 60], [-1.0, 99.0]]))
+    assert p.shape == (2, 2)
+    first, last = c.sample(0.0), c.sample(c.duration)
+    np.testing.assert_allclose(p.rotation[1, 0], first.rotation, atol=1e-12)
+    np.testing.assert_allclose(p.rotation[1, 1], last.rotation, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(p.rotation, axis=-1), 1.0)
+
+
+def test_constant_channels_cost_nothing_per_frame(sk):
+    pose = sk.rest_pose((100,))
+    c = cz.compress(sk, pose, 30.0)
+    assert not c.streams and c.max_error < 1e-6
+    c2 = cz.compress(sk, sk.rest_pose((1000,)), 30.0)
+    assert c2.nbytes() == c.nbytes()
+
+
+def test_compress_validates(sk, walk_dense):
+    with pytest.raises(ValueError, match="tolerance"):
+        cz.compress(sk, walk_dense, 60.0, tolerance=0.0)
+    with pytest.raises(ValueError, match="fps"):
+        cz.compress(sk, walk_dense, np.nan)
+    with pytest.raises(ValueError, match="at least 2 frames"):
+        cz.compress(sk, walk_dense[:1], 60.0)
+    with pytest.raises(ValueError, match="pose"):
+        cz.compress(sk, Pose.identity(3, frames=(5,)), 60.0)
+
+
+def test_report_totals_and_progress(sk):
+    calls = []
+    items = [(n, sk, models.clips()[n].to_dense(30.0, sk)[1], 30.0) for n in ("walk", "wave")]
+    rep, comp = cz.report(items, tolerance=1e-3, progress=lambda i, n: calls.append((i, n)))
+    assert calls == [(1, "walk"), (2, "wave")]
+    assert rep.raw_bytes == sum(c.raw_nbytes() for c in comp)
+    assert rep.compressed_bytes == sum(c.nbytes() for c in comp)
+    assert rep.max_error <= 1e-3 and rep.p99_error <= rep.max_error
+    assert "total" in str(rep) and len(rep.rows) == 2
+
+
+def test_cmu_clip_meets_the_shell_tolerance(assets):
+    from animlib import mocap
+    from animlib.io import bvh
+
+    m = mocap.drop_tpose(bvh.load(assets / "bvh" / "02_03.bvh", length_scale=CMU_TO_METRES))
+    c = cz.compress(m.skeleton, m.pose, m.fps, tolerance=1e-4)   # 0.01 cm
+    assert c.max_error <= 1e-4
+    assert c.ratio > 8

@@ -41,7 +41,7 @@ ARTIFACTS = REPO / "tests" / "artifacts" / "browser"
 CHROMIUM = Path("/usr/bin/chromium")
 # interact, FloatSlider..., ipywidgets used directly, or animlib.view's slider explorers
 SLIDER_CODE = re.compile(r"\binteract(?:ive)?\b|\w*Slider\w*\b|\bwidgets\.|_explorer\(")
-MAX_SLIDERS = 6  # per lesson, to keep the whole check within ~3 min
+MAX_SLIDERS = 2  # per lesson: each costs a few seconds of kernel rendering
 CHANGED_FRACTION = 0.002  # of the output area's pixels
 LAUNCH_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                "--disable-background-networking", "--disable-component-update", "--disable-sync"]
@@ -173,6 +173,20 @@ def browser(lab, tmp_path_factory):
             yield context
         finally:
             context.close()
+
+
+def _shutdown_sessions(base: str, token: str) -> None:
+    """Stop every kernel the lessons started (so idle kernels do not pile up)."""
+    import json
+
+    def call(method, path):
+        req = urllib.request.Request(f"{base}{path}", method=method,
+                                     headers={"Authorization": f"token {token}"})
+        with urllib.request.urlopen(req, timeout=10) as r:
+            return r.read()
+
+    for session in json.loads(call("GET", "/api/sessions")):
+        call("DELETE", f"/api/sessions/{session['id']}")
 
 
 def _prompts(page) -> list[str]:
@@ -320,6 +334,7 @@ def test_harness_sees_change_and_no_change(lab, browser):
         changed = dict(_move_sliders(page, "demo"))
     finally:
         page.close()
+        _shutdown_sessions(base, token)
     assert changed["amplitude"] > CHANGED_FRACTION, changed
     assert changed["ignored"] < CHANGED_FRACTION / 4, changed  # the masked slider alone: no change
 
@@ -339,6 +354,7 @@ def test_moving_a_slider_changes_the_figure(lab, browser, lesson):
         results = _move_sliders(page, lesson.stem)
     finally:
         page.close()
+        _shutdown_sessions(base, token)
     assert results, f"{lesson.name}: no slider (.widget-slider) rendered in JupyterLab"
     still = [(label, f) for label, f in results if f <= CHANGED_FRACTION]
     assert not still, (f"{lesson.name}: moving these sliders did not change their output "

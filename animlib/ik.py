@@ -19,7 +19,11 @@ freedom (:class:`Hinge`, :class:`Ball` = three hinges x, y, z) and :func:`ccd`,
 
 *Skeletons.* Every solver also accepts an :class:`animlib.skeleton.Skeleton`
 with a ``pose`` and an ``end`` joint (the chain is ``skeleton.chain(end, start)``)
-and then returns the whole pose with the chain's local rotations replaced.
+and then returns the whole pose with the chain's local rotations replaced. The
+DOF angles are measured from the *bind* rotations; the pose's rotations are first
+expressed in them (Ball: intrinsic x-y-z angles; Hinge: the twist about its axis —
+any other part of that joint's rotation is dropped) and clamped into the limits.
+The chain's joints must have uniform scale.
 
 Conventions
 -----------

@@ -399,3 +399,51 @@ def test_sync_phase_is_monotone_across_the_transition(clips):
     # speeds: 1/walk before, 1/run after
     assert unwrapped[100] - unwrapped[99] == pytest.approx(1e-3 / clips["walk"].duration)
     assert unwrapped[-1] - unwrapped[-2] == pytest.approx(1e-3 / clips["run"].duration)
+
+
+# ----------------------------------------------------------------------------- checkers
+
+def _lerp_no_normalise(a, b, t):
+    return Pose((1 - t) * a.scale + t * b.scale, (1 - t) * a.rotation + t * b.rotation,
+                (1 - t) * a.translation + t * b.translation)
+
+
+def _lerp_long_way(a, b, t):
+    q = (1 - t) * a.rotation + t * b.rotation
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return Pose((1 - t) * a.scale + t * b.scale, q, (1 - t) * a.translation + t * b.translation)
+
+
+def test_checker_lerp_pose_verdicts():
+    from animlib import check
+
+    assert check.lerp_pose(lambda a, b, t: blend.lerp_pose(a, b, t)).status == "passed"
+    r = check.lerp_pose(_lerp_no_normalise)
+    failed = {s.name for s in r.subtests if not s.passed}
+    assert r.status == "failed" and "LERP of scale and translation, NLERP of rotations" in failed
+    r = check.lerp_pose(_lerp_long_way)
+    failed = {s.name for s in r.subtests if not s.passed}
+    assert failed and all("LERP of scale" not in n for n in failed)
+    assert "shortest path: q and −q are the same rotation" in failed
+
+    def stub(a, b, t):
+        raise NotImplementedError
+
+    assert check.lerp_pose(stub).status == "not attempted"
+    assert check.lerp_pose(lambda a, b, t: None).status == "failed"
+
+
+def test_checker_difference_pose_verdicts():
+    from animlib import check
+
+    assert check.difference_pose(blend.difference).status == "passed"
+
+    def right_product(p, r):
+        return Pose(p.scale / r.scale, quat.mul(p.rotation, quat.conj(r.rotation)),
+                    p.translation - r.translation)
+
+    r = check.difference_pose(right_product)
+    failed = {s.name for s in r.subtests if not s.passed}
+    assert "rotation: r⁻¹ · q (the reference's inverse on the left)" in failed
+    assert "a pose minus itself is the identity" not in failed
+    assert r.figure is not None

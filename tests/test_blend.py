@@ -447,3 +447,35 @@ def test_checker_difference_pose_verdicts():
     assert "rotation: r⁻¹ · q (the reference's inverse on the left)" in failed
     assert "a pose minus itself is the identity" not in failed
     assert r.figure is not None
+
+
+# ----------------------------------------------------------------------------- views
+
+def test_pose_explorer_follows_its_sliders(sk, clips):
+    from animlib import view_blend
+
+    tree = blend.BlendSpace1D([blend.ClipNode(clips["walk"], sk), blend.ClipNode(clips["run"], sk)],
+                              [1.3, 3.5], "speed")
+    v = view_blend.pose_explorer(
+        sk, lambda speed, phase: tree.pose(phase, {"speed": speed}),
+        {"speed": (1.3, 3.5, 1.3, 0.1), "phase": (0.0, 1.0, 0.25, 0.05)},
+        ghost_fn=lambda speed, phase: sk.bind, label=lambda speed, phase: f"{speed:.1f} m/s",
+        jupyter_backend="static")
+    first = v.image.copy()
+    v.set(speed=3.5)
+    assert v.image.shape == first.shape and (v.image != first).any()
+    assert v.label.value == "3.5 m/s"
+    with pytest.raises(ValueError, match="single Pose"):
+        view_blend.pose_explorer(sk, lambda a: sk.rest_pose(2), {"a": (0, 1, 0, 0.1)},
+                                 jupyter_backend="static")
+
+
+def test_error_scene_renders(sk):
+    from animlib import view, view_blend
+
+    m = sk.bind_matrices()
+    m2 = m.copy()
+    m2[:, 0, 3] += 1e-3
+    p = view_blend.error_scene(sk, m, m2, np.linspace(0, 2e-3, sk.n_joints), tolerance=1e-3)
+    img = view.screenshot(p)
+    assert img.ndim == 3 and img.std() > 0

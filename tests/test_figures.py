@@ -236,6 +236,42 @@ def view_frames():
         p.close()
 
 
+def _screenshot(p):
+    from animlib import view
+
+    try:
+        return view.screenshot(p)
+    finally:
+        p.close()
+
+
+def view_skeleton_scene():
+    _view_env()
+    from animlib import models, view
+
+    return _screenshot(view.skeleton_scene(models.humanoid(), window_size=(320, 280)))
+
+
+def view_skin_weights():
+    _view_env()
+    from animlib import models, view_skin
+
+    mesh = models.candy_cylinder(2, rings=21, segments=16)
+    return _screenshot(view_skin.weights_view(mesh, joint=1, window_size=(480, 300)))
+
+
+def check_picture_lbs_wrong():
+    """The checker's 3D picture of LBS that uses only each vertex's first joint (rigid)."""
+    from animlib import check
+
+    def rigid(vertices, joints, weights, palette):
+        v = np.asarray(vertices, float)
+        m = np.asarray(palette, float)[np.asarray(joints)[:, 0]]
+        return np.einsum("vij,vj->vi", m[:, :3, :3], v) + m[:, :3, 3]
+
+    return _wrong_result(check.lbs(rigid))
+
+
 def _wrong_result(result):
     assert result.status == "failed", f"the wrong answer was not failed: {result.status}"
     assert result.image is not None, f"no picture: {getattr(result, 'picture_error', '')}"
@@ -276,7 +312,8 @@ def check_picture_hermite_wrong():
 CASES = [plot_frames_2d, plot_orthonormality_drift, plot_timings,
          plot_matrix_interpolation_error, plot_angle_vs_t, plot_ik_chain_and_convergence,
          plot_curves_basis, plot_curves_catmull_rom, view_rotated_object, view_frames,
-         check_picture_mul_wrong, check_picture_slerp_wrong, check_picture_hermite_wrong]
+         view_skeleton_scene, view_skin_weights, check_picture_mul_wrong,
+         check_picture_slerp_wrong, check_picture_hermite_wrong, check_picture_lbs_wrong]
 
 
 @pytest.mark.parametrize("case", CASES, ids=lambda f: f.__name__)

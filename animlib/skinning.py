@@ -218,7 +218,7 @@ def validate_weights(joints, weights, n_joints: int | None = None, *,
             f"weights: vertex {v} has a negative weight {w[v, k]:.6g} (influence {k}); "
             "weights must be convex"
         )
-    s = w.sum(axis=1)
+    s = _colsum(w) if w.shape[1] else np.zeros(len(w))
     if s.size and np.abs(s - 1.0).max() > tol:
         v = int(np.flatnonzero(np.abs(s - 1.0) > tol)[0])
         raise ValueError(
@@ -335,6 +335,29 @@ def _normal_transform(m, n):
     return _unit(out)
 
 
+def _colsum(a):
+    """Sum over the (short) last axis as a loop over its columns.
+
+    ``a.sum(axis=1)`` on ``(V, 4)`` runs an inner loop of length 4 per row and is
+    several times slower than adding the four columns.
+    """
+    out = a[:, 0].copy()
+    for k in range(1, a.shape[1]):
+        out += a[:, k]
+    return out
+
+
+def _strongest(w):
+    """Column index of each row's largest weight (first on ties), by a column loop."""
+    best = w[:, 0]
+    idx = np.zeros(len(w), dtype=np.int64)
+    for k in range(1, w.shape[1]):
+        better = w[:, k] > best
+        best = np.maximum(best, w[:, k])
+        idx = np.where(better, k, idx)
+    return idx
+
+
 def _cross(a, b):
     """Row-wise cross product of ``(V, 3)`` arrays (``np.cross`` copies its inputs)."""
     a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
@@ -381,7 +404,7 @@ def rigid(vertices, joints, weights, palette, normals=None):
         weights = np.ones(j1.shape[:1] + (1,))
         joints = j1.reshape(-1, 1)
     v, j, w, p, n = _inputs(vertices, joints, weights, palette, normals)
-    pick = np.take_along_axis(j, np.argmax(w, axis=1)[:, None], axis=1)[:, 0]
+    pick = j[np.arange(len(j)), _strongest(w)]
     m = p[pick, :3, :]
     vo = _apply_affine(m, v)
     return _result(vo, None if n is None else _normal_transform(m, n))
@@ -489,13 +512,15 @@ def _hemisphere_signs(qtab, j, w, shortest):
     ``qtab`` holds the joints' quaternions ``(J, 4)``. The pivot is the vertex's
     largest-weight influence, so the result does not depend on the sign of any
     joint's quaternion. The signs come from the ``J × J`` table of pairwise dot
-    products, gathered per vertex.
+    products, gathered per vertex; ``None`` (no flips) when every pair of joints
+    already shares a hemisphere or ``shortest`` is off.
     """
-    if not shortest:
-        return np.ones(w.shape)
-    table = np.where(qtab @ qtab.T < 0.0, -1.0, 1.0)
-    piv = np.take_along_axis(j, np.argmax(w, axis=1)[:, None], axis=1)   # (V, 1)
-    return table[j, piv]
+    dots = qtab @ qtab.T
+    if not shortest or np.all(dots >= 0.0):
+        return None                       # nothing to flip (the common case)
+    table = np.where(dots < 0.0, -1.0, 1.0).ravel()
+    piv = j[np.arange(len(j)), _strongest(w)]                            # (V,)
+    return table[j * len(qtab) + piv[:, None]]
 
 
 def _rotate_by_unit(r, x):
@@ -546,21 +571,47 @@ def dqs(vertices, joints, weights, palette, normals=None, *, shortest: bool = Tr
         v, n = _prephase(v, n, j, w, stretch)
         qr = quat.from_matrix(rmat)                                  # (J, 4)
         qd = 0.5 * quat.mul(np.concatenate([np.zeros((len(t), 1)), t], axis=1), qr)
-    ws = w * _hemisphere_signs(qr, j, w, shortest)
+    signs = _hemisphere_signs(qr, j, w, shortest)
+    ws = w if signs is None else w * signs
     b = _weighted_rows(j, ws, np.concatenate([qr, qd], axis=1))  # (V, 8)
-    b0, be = b[:, :4], b[:, 4:]
-    nb = np.linalg.norm(b0, axis=1, keepdims=True)
-    if np.any(nb < 1e-12):
-        bad = int(np.flatnonzero(nb[:, 0] < 1e-12)[0])
+    n2 = _colsum(b[:, :4] * b[:, :4])                           # |real part|²
+    if np.any(n2 < 1e-24):
+        bad = int(np.flatnonzero(n2 < 1e-24)[0])
         raise ValueError(f"weights: the dual-quaternion blend of vertex {bad} vanishes "
                          "(opposite influences with shortest=False)")
-    b0 = b0 / nb
-    be = be / nb
-    # v' = v + 2 c0×(c0×v + a0 v) + 2 (a0 ce − ae c0 + c0×ce)   (Kavan et al. 2008, Alg. 1)
-    a0, c0 = b0[:, 0:1], b0[:, 1:]
-    ae, ce = be[:, 0:1], be[:, 1:]
-    vo = _rotate_by_unit(b0, v) + 2.0 * (a0 * ce - ae * c0 + _cross(c0, ce))
-    return _result(vo, None if n is None else _rotate_by_unit(b0, n))
+    s2 = 2.0 / n2
+    vo = _dq_move(b, s2, v, translate=True)
+    if n is None:
+        return vo
+    return vo, _dq_move(b, s2, n, translate=False)
+
+
+def _dq_move(b, s2, x, translate):
+    """Move points ``x`` (V, 3) by the blended, *unnormalised* dual quaternions ``b`` (V, 8).
+
+    ``x' = x + s2 [c0×(c0×x + a0 x) + (a0 ce − ae c0 + c0×ce)]`` with
+    ``s2 = 2 / |b0|²`` (Kavan et al. 2008, Alg. 1, with the normalisation folded
+    in: every term is quadratic in ``(b0, be)``). Written on contiguous
+    per-component rows (structure of arrays), which is several times faster
+    than on the strided columns of ``(V, 3)`` arrays.
+    """
+    w, cx, cy, cz, e0, ex, ey, ez = np.ascontiguousarray(b.T)
+    vx, vy, vz = np.ascontiguousarray(x.T)
+    tx = cy * vz - cz * vy + w * vx          # t = c0 × x + a0 x
+    ty = cz * vx - cx * vz + w * vy
+    tz = cx * vy - cy * vx + w * vz
+    ox = cy * tz - cz * ty                   # c0 × t
+    oy = cz * tx - cx * tz
+    oz = cx * ty - cy * tx
+    if translate:
+        ox += w * ex - e0 * cx + (cy * ez - cz * ey)
+        oy += w * ey - e0 * cy + (cz * ex - cx * ez)
+        oz += w * ez - e0 * cz + (cx * ey - cy * ex)
+    out = np.empty_like(x)
+    out[:, 0] = vx + s2 * ox
+    out[:, 1] = vy + s2 * oy
+    out[:, 2] = vz + s2 * oz
+    return out
 
 
 def _so3_log_vec(rmat):
@@ -673,9 +724,9 @@ def spherical(vertices, joints, weights, palette, normals=None, *, shortest: boo
         centres = np.zeros((len(sets), 3))
     rc = centres[inverse]                                              # (V, 3)
     qtab = quat.from_matrix(rmat)                                      # (J, 4)
-    ws = w * _hemisphere_signs(qtab, j, w, shortest)
-    qb = _weighted_rows(j, ws, qtab)
-    nq = np.linalg.norm(qb, axis=1, keepdims=True)
+    signs = _hemisphere_signs(qtab, j, w, shortest)
+    qb = _weighted_rows(j, w if signs is None else w * signs, qtab)
+    nq = np.sqrt(_colsum(qb * qb))[:, None]
     if np.any(nq < 1e-12):
         bad = int(np.flatnonzero(nq[:, 0] < 1e-12)[0])
         raise ValueError(f"weights: the quaternion blend of vertex {bad} vanishes "

@@ -41,16 +41,6 @@ V, K, J = 100_000, 4, 20
 REPEAT = 15
 
 
-def best(fn, repeat=REPEAT):
-    fn()
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
-
-
 def case(seed=0):
     rng = np.random.default_rng(seed)
     verts = rng.normal(size=(V, 3))
@@ -72,36 +62,73 @@ def case(seed=0):
 
 IGL251_SCRIPT = r"""
 import sys, json, time
+sys.path.insert(0, sys.argv[4])                       # the repository, for animlib
 import numpy as np
 import igl
+from animlib import skinning as sk
 d = np.load(sys.argv[1])
 v, w, q, t = d["v"], d["w"], d["q_xyzw"], d["t"]
+joints, weights, pal = d["joints"], d["weights"], d["palette"]
 u = igl.dqs(v, w, q, t)
-ts = []
-for _ in range(int(sys.argv[3])):
-    t0 = time.perf_counter(); igl.dqs(v, w, q, t); ts.append(time.perf_counter() - t0)
+ours = sk.dqs(v, joints, weights, pal)
+t_igl, t_ours = [], []
+for _ in range(3):                                    # blocks in turn: same machine load
+    for _ in range(int(sys.argv[3]) // 3):
+        t0 = time.perf_counter()
+        igl.dqs(v, w, q, t)
+        t_igl.append(time.perf_counter() - t0)
+    for _ in range(int(sys.argv[3]) // 3):
+        t0 = time.perf_counter()
+        sk.dqs(v, joints, weights, pal)
+        t_ours.append(time.perf_counter() - t0)
 np.save(sys.argv[2], u)
-print(json.dumps({"time": min(ts), "numpy": np.__version__}))
+print(json.dumps({"igl": min(t_igl), "ours": min(t_ours), "numpy": np.__version__,
+                  "diff": float(np.abs(u - ours).max())}))
 """
 
 
-def bench_igl_dqs(verts, dense, q, t):
+def interleaved(fns, repeat=REPEAT, blocks=3):
+    """Minimum time of each function, timed in alternating blocks of calls.
+
+    Blocks (not single calls) in turn, so both share the machine's load while a
+    BLAS call's spinning worker threads do not slow the call right after it.
+    """
+    for f in fns:
+        f()
+    times = [[] for _ in fns]
+    for _ in range(blocks):
+        for f, ts in zip(fns, times, strict=True):
+            for _ in range(max(1, repeat // blocks)):
+                t0 = time.perf_counter()
+                f()
+                ts.append(time.perf_counter() - t0)
+    return [min(ts) for ts in times]
+
+
+def bench_igl_dqs(verts, dense, q, t, joints, weights, pal):
     py = os.environ.get("ANIMLIB_IGL251_PYTHON", "/tmp/igl251/bin/python")
     if not Path(py).exists():
         return None, f"not measured: no libigl 2.5.1 interpreter at {py}"
+    repo = str(Path(__file__).resolve().parents[1])
     with tempfile.TemporaryDirectory() as tmp:
         data = Path(tmp) / "case.npz"
         out = Path(tmp) / "u.npy"
-        np.savez(data, v=verts, w=dense, q_xyzw=quat.to_xyzw(q), t=t)
-        res = subprocess.run([py, "-c", IGL251_SCRIPT, str(data), str(out), str(REPEAT)],
+        np.savez(data, v=verts, w=dense, q_xyzw=quat.to_xyzw(q), t=t, joints=joints,
+                 weights=weights, palette=pal)
+        res = subprocess.run([py, "-c", IGL251_SCRIPT, str(data), str(out), str(REPEAT), repo],
                              capture_output=True, text=True, timeout=600)
         if res.returncode != 0:
             return None, "not measured: " + res.stderr.strip().splitlines()[-1]
         info = json.loads(res.stdout.strip().splitlines()[-1])
-        return (info["time"], np.load(out)), f"libigl 2.5.1 dqs (numpy {info['numpy']})"
+        return (info, np.load(out)), f"libigl 2.5.1 dqs (numpy {info['numpy']})"
 
 
 def bench_slider(n_target=20_000):
+    """One twist-slider update: skin, upload, render off-screen, read the image back.
+
+    Measured with pyvista's default 8× multisampling and with it off (on Mesa's
+    software rasteriser multisampling is most of the render time).
+    """
     import pyvista as pv
 
     rings = 401
@@ -109,12 +136,14 @@ def bench_slider(n_target=20_000):
     mesh = models.candy_cylinder(2, rings=rings, segments=segments)
     angles = np.linspace(0.0, np.pi, 12)
     pals = models.twist_palette(mesh, angles)
-    poly = mesh.pyvista()
-    pl = pv.Plotter(off_screen=True, window_size=(480, 360))
-    pl.add_mesh(poly, color="tan", smooth_shading=True)
-    pl.render()
     out = {}
-    for method in ("dqs", "lbs"):
+    for method, samples in (("dqs", None), ("dqs", 0), ("lbs", 0)):
+        poly = mesh.pyvista()
+        pl = pv.Plotter(off_screen=True, window_size=(480, 360))
+        if samples is not None:
+            pl.ren_win.SetMultiSamples(samples)
+        pl.add_mesh(poly, color="tan", smooth_shading=True)
+        pl.render()
         times = []
         for rep in range(2):
             for pal in pals:
@@ -124,8 +153,9 @@ def bench_slider(n_target=20_000):
                 pl.screenshot(return_img=True)
                 if rep:
                     times.append(time.perf_counter() - t0)
-        out[method] = (float(np.min(times)), float(np.median(times)))
-    pl.close()
+        pl.close()
+        key = f"{method}, {'default multisampling' if samples is None else 'no multisampling'}"
+        out[key] = (float(np.min(times)), float(np.median(times)))
     return len(mesh.vertices), out
 
 
@@ -133,10 +163,9 @@ def main():
     verts, joints, w, pal, q, t = case()
     print(f"skinning benchmark: {V} vertices x {K} influences x {J} joints, min of {REPEAT}")
 
-    t_lbs = best(lambda: sk.lbs(verts, joints, w, pal))
-    t_dqs = best(lambda: sk.dqs(verts, joints, w, pal))
-    t_log = best(lambda: sk.log_matrix(verts, joints, w, pal))
-    t_sph = best(lambda: sk.spherical(verts, joints, w, pal))
+    t_lbs, t_dqs, t_log, t_sph = interleaved(
+        [lambda m=m: sk.METHODS[m](verts, joints, w, pal)
+         for m in ("lbs", "dqs", "log_matrix", "spherical")])
     print(f"  animlib lbs        {t_lbs * 1e3:8.2f} ms")
     print(f"  animlib dqs        {t_dqs * 1e3:8.2f} ms   ({t_dqs / t_lbs:.2f}x our lbs; "
           "target <= 2.5x)")
@@ -150,22 +179,21 @@ def main():
         m = igl.lbs_matrix(verts, dense)
         tt = np.ascontiguousarray(pal[:, :3, :].transpose(0, 2, 1).reshape(J * 4, 3))
         err = np.abs(m @ tt - sk.lbs(verts, joints, w, pal)).max()
-        t_igl = best(lambda: m @ tt)
-        t_lbs2 = best(lambda: sk.lbs(verts, joints, w, pal))
+        t_lbs2, t_igl = interleaved([lambda: sk.lbs(verts, joints, w, pal), lambda: m @ tt])
         print(f"  libigl lbs_matrix product {t_igl * 1e3:8.2f} ms  (max |diff| {err:.1e}); "
-              f"animlib lbs / libigl = {t_lbs2 / t_igl:.2f}  (target <= 1.5)")
+              f"animlib lbs / libigl = {t_lbs2 / t_igl:.2f}  (target <= 1.5; alternating blocks)")
     except ImportError:
         print("  libigl lbs_matrix: not measured (pip install libigl)")
 
-    res, label = bench_igl_dqs(verts, dense, q, pal[:, :3, 3])
+    res, label = bench_igl_dqs(verts, dense, q, pal[:, :3, 3], joints, w, pal)
     if res is None:
         print(f"  libigl dqs: {label}")
     else:
-        t_igl_dqs, u = res
-        t_dqs2 = best(lambda: sk.dqs(verts, joints, w, pal))
+        info, u = res
         err = np.abs(u - sk.dqs(verts, joints, w, pal)).max()
-        print(f"  {label} {t_igl_dqs * 1e3:8.2f} ms  (max |diff| {err:.1e}); "
-              f"animlib dqs / libigl dqs = {t_dqs2 / t_igl_dqs:.2f}  (target <= 2)")
+        print(f"  {label} {info['igl'] * 1e3:8.2f} ms, animlib dqs in the same process "
+              f"{info['ours'] * 1e3:.2f} ms (max |diff| {err:.1e}); "
+              f"animlib dqs / libigl dqs = {info['ours'] / info['igl']:.2f}  (target <= 2)")
 
     try:
         n, out = bench_slider()

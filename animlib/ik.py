@@ -776,6 +776,8 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
     idx = np.arange(tf.shape[0])           # the solves still running (compacted batch)
     omega = np.ones(tf.shape[0])
     lo, hi = chain.lower, chain.upper
+    two_pi = 2.0 * np.pi
+    full = (hi - lo) >= two_pi - 1e-12
     for sweep in range(max_iter + 1):
         sub = thf[idx]
         f = chain.forward(sub)
@@ -793,15 +795,35 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
             piv, axs = f["pivots"], f["axes"]
         iters[idx] += 1
         before = sub.copy()
+        # the same arithmetic as ccd_step and _rotate_about, on x, y, z component
+        # arrays: a sweep of small batches is bound by numpy's per-call cost
+        ex, ey, ez = e[:, 0], e[:, 1], e[:, 2]
+        tx, ty, tz = tt[:, 0], tt[:, 1], tt[:, 2]
         for k in range(m - 1, -1, -1):
-            p, a = piv[:, k], axs[:, k]
-            d = damping * ccd_step(p, a, e, tt)
+            px, py, pz = piv[:, k, 0], piv[:, k, 1], piv[:, k, 2]
+            ax, ay, az = axs[:, k, 0], axs[:, k, 1], axs[:, k, 2]
+            ux, uy, uz = ex - px, ey - py, ez - pz
+            wx, wy, wz = tx - px, ty - py, tz - pz
+            au = ax * ux + ay * uy + az * uz
+            y = ax * (uy * wz - uz * wy) + ay * (uz * wx - ux * wz) + az * (ux * wy - uy * wx)
+            x = ux * wx + uy * wy + uz * wz - au * (ax * wx + ay * wy + az * wz)
+            d = np.arctan2(y, x)
+            if damping != 1.0:
+                d = damping * d
             if max_step is not None:
                 d = np.clip(d, -max_step, max_step)
-            new = _project_angle(sub[:, k] + d, lo[k], hi[k])
+            if full[k]:
+                new = lo[k] + np.mod(sub[:, k] + d - lo[k], two_pi)
+            else:
+                new = _project_angle(sub[:, k] + d, lo[k], hi[k])
             d = new - sub[:, k]
             sub[:, k] = new
-            e = p + _rotate_about(e - p, a, d)
+            c, s = np.cos(d), np.sin(d)
+            g = au * (1.0 - c)
+            ex = px + ux * c + (ay * uz - az * uy) * s + ax * g
+            ey = py + uy * c + (az * ux - ax * uz) * s + ay * g
+            ez = pz + uz * c + (ax * uy - ay * ux) * s + az * g
+        e = np.stack([ex, ey, ez], axis=-1)
         if accelerate:
             # Hooke–Jeeves pattern move: near full extension CCD creeps in one
             # direction; try a longer step along this sweep's change and keep it

@@ -21,15 +21,16 @@ dependencies:
   - nbval>=0.11
   - nbformat>=5.9
   - nbconvert>=7
+  - nbclient>=0.8
   - pygltflib>=1.16
   # dev
   - pytest>=8
   - hypothesis>=6.90
   - ruff>=0.4
   - pyyaml>=6
+  - scipy>=1.11             # the tests cross-check against scipy
   - playwright>=1.40
   # bench
-  - scipy>=1.11
   - quaternion>=2023.0        # numpy-quaternion on PyPI
   - pytransform3d>=3.4
   - pip:

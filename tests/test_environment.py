@@ -78,7 +78,8 @@ def test_environment_installs_the_package_itself():
 
 def test_drift_is_detected(tmp_path, monkeypatch):
     """The comparison itself can fail: a package missing from environment.yml is reported."""
-    text = (REPO / "environment.yml").read_text().replace("  - scipy>=1.11\n", "")
+    lines = (REPO / "environment.yml").read_text().splitlines(keepends=True)
+    text = "".join(line for line in lines if not line.strip().startswith("- scipy"))
     fake = tmp_path / "environment.yml"
     fake.write_text(text)
     (tmp_path / "pyproject.toml").write_text((REPO / "pyproject.toml").read_text())

@@ -207,3 +207,46 @@ def test_real_lessons_site(tmp_path):
     assert not any(site.WIDGET_VIEW in o.get("data", {})
                    for c in report.notebooks[lesson.name].cells if c.cell_type == "code"
                    for o in c.outputs)
+
+
+def test_widget_state_becomes_static_outputs():
+    """Boxes, output widgets, ipympl canvases, images and labels, from saved state alone."""
+    def ref(i):
+        return f"IPY_MODEL_{i}"
+
+    state = {
+        "box": {"model_name": "VBoxModel", "state": {"children": [ref("s"), ref("out"), ref("h")]}},
+        "s": {"model_name": "IntSliderModel", "state": {"value": 7, "description": "frame"}},
+        "h": {"model_name": "HTMLModel", "state": {"value": "<b>t = 0.5 s</b>"}},
+        "out": {"model_name": "OutputModel", "state": {"outputs": [
+            {"output_type": "display_data", "metadata": {},
+             "data": {site.WIDGET_VIEW: {"model_id": "canvas"}, "text/plain": "Canvas"}}]}},
+        "canvas": {"model_name": "MPLCanvasModel",
+                   "state": {"_data_url": "data:image/png;base64,QUJD"}},
+        "img": {"model_name": "ImageModel", "state": {"format": "png"},
+                "buffers": [{"path": ["value"], "encoding": "base64", "data": "REVG"}]},
+        "loop": {"model_name": "VBoxModel", "state": {"children": [ref("loop")]}},
+    }
+    nb = v4.new_notebook(cells=[v4.new_code_cell("x", outputs=[
+        v4.new_output("display_data", data={site.WIDGET_VIEW: {"model_id": m}, "text/plain": m})
+        for m in ("box", "img", "loop", "gone")] + [v4.new_output("stream", text="kept\n")])])
+    nb.metadata["widgets"] = {site.WIDGET_STATE: {"state": state}}
+    site.staticise_widgets(nb)
+    outs = nb.cells[0].outputs
+    assert "widgets" not in nb.metadata
+    assert "frame <b>7</b>" in outs[0].data["text/html"]
+    assert outs[1].data["image/png"] == "QUJD"  # the canvas inside the output widget
+    assert outs[2].data["text/html"] == "<b>t = 0.5 s</b>"
+    assert outs[3].data["image/png"] == "REVG"
+    assert outs[4].output_type == "stream" and len(outs) == 5  # self-loop and unknown: nothing
+
+
+def test_command_line_executes_only_what_it_is_told(tmp_path, capsys):
+    src = _lessons(tmp_path / "nbs")
+    _write(src, "02_two.ipynb", [v4.new_markdown_cell("# Two"), v4.new_code_cell("1 + 1")])
+    assert site.main([str(src), str(tmp_path / "out"), "--only", "02_two.ipynb"]) == 0
+    printed = capsys.readouterr().out
+    assert "02_two.ipynb (executed in" in printed and "01_one.ipynb (not executed)" in printed
+    assert re.search(r"In\s*\[1\]:", (tmp_path / "out" / "02_two.html").read_text())
+    assert re.search(r"In\s*\[\s*\]:", (tmp_path / "out" / "01_one.html").read_text())
+    assert not re.search(r"In\s*\[1\]:", (tmp_path / "out" / "01_one.html").read_text())

@@ -595,7 +595,8 @@ def _dq_move(b, s2, x, translate):
     per-component rows (structure of arrays), which is several times faster
     than on the strided columns of ``(V, 3)`` arrays.
     """
-    w, cx, cy, cz, e0, ex, ey, ez = np.ascontiguousarray(b.T)
+    parts = np.ascontiguousarray(b[:, :8 if translate else 4].T)
+    w, cx, cy, cz = parts[:4]
     vx, vy, vz = np.ascontiguousarray(x.T)
     tx = cy * vz - cz * vy + w * vx          # t = c0 × x + a0 x
     ty = cz * vx - cx * vz + w * vy
@@ -604,6 +605,7 @@ def _dq_move(b, s2, x, translate):
     oy = cz * tx - cx * tz
     oz = cx * ty - cy * tx
     if translate:
+        e0, ex, ey, ez = parts[4:]
         ox += w * ex - e0 * cx + (cy * ez - cz * ey)
         oy += w * ey - e0 * cy + (cz * ex - cx * ez)
         oz += w * ez - e0 * cz + (cx * ey - cy * ex)
@@ -726,17 +728,17 @@ def spherical(vertices, joints, weights, palette, normals=None, *, shortest: boo
     qtab = quat.from_matrix(rmat)                                      # (J, 4)
     signs = _hemisphere_signs(qtab, j, w, shortest)
     qb = _weighted_rows(j, w if signs is None else w * signs, qtab)
-    nq = np.sqrt(_colsum(qb * qb))[:, None]
-    if np.any(nq < 1e-12):
-        bad = int(np.flatnonzero(nq[:, 0] < 1e-12)[0])
+    n2 = _colsum(qb * qb)
+    if np.any(n2 < 1e-24):
+        bad = int(np.flatnonzero(n2 < 1e-24)[0])
         raise ValueError(f"weights: the quaternion blend of vertex {bad} vanishes "
                          "(opposite influences with shortest=False)")
-    qb = qb / nq
+    s2 = 2.0 / n2                     # rotation by the normalised blend, folded in
     # the centre moves by the linear blend of the joints' transforms
     moved_c = _apply_affine(_blend_matrices(j, w, p[:, :3, :] if stretch is None else
                                             np.concatenate([rmat, t[:, :, None]], axis=2)), rc)
-    vo = _rotate_by_unit(qb, v - rc) + moved_c
-    return _result(vo, None if n is None else _rotate_by_unit(qb, n))
+    vo = _dq_move(qb, s2, v - rc, translate=False) + moved_c
+    return _result(vo, None if n is None else _dq_move(qb, s2, n, translate=False))
 
 
 #: The skinning methods by name, for :func:`skin` and the lessons.

@@ -179,7 +179,13 @@ def _static_outputs(outputs, state: dict, seen: set = frozenset()) -> list:
         rich = o.get("output_type") in ("display_data", "execute_result")
         data = o.get("data", {}) if rich else {}
         if WIDGET_VIEW in data:
-            res += _widget_outputs(data[WIDGET_VIEW].get("model_id", ""), state, set(seen))
+            static = _widget_outputs(data[WIDGET_VIEW].get("model_id", ""), state, set(seen))
+            rich = {k: v for k, v in data.items() if k not in (WIDGET_VIEW, "text/plain")}
+            if not static and rich:  # no usable widget state: keep the output's own picture
+                o = copy.deepcopy(o)
+                o["data"] = {k: v for k, v in o["data"].items() if k != WIDGET_VIEW}
+                static = [o]
+            res += static
         else:
             res.append(o)
     return res

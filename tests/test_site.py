@@ -229,7 +229,10 @@ def test_widget_state_becomes_static_outputs():
     }
     nb = v4.new_notebook(cells=[v4.new_code_cell("x", outputs=[
         v4.new_output("display_data", data={site.WIDGET_VIEW: {"model_id": m}, "text/plain": m})
-        for m in ("box", "img", "loop", "gone")] + [v4.new_output("stream", text="kept\n")])])
+        for m in ("box", "img", "loop", "gone")]
+        + [v4.new_output("display_data", data={site.WIDGET_VIEW: {"model_id": "gone"},
+                                               "image/png": "R0hJ", "text/plain": "view"}),
+           v4.new_output("stream", text="kept\n")])])
     nb.metadata["widgets"] = {site.WIDGET_STATE: {"state": state}}
     site.staticise_widgets(nb)
     outs = nb.cells[0].outputs
@@ -238,7 +241,9 @@ def test_widget_state_becomes_static_outputs():
     assert outs[1].data["image/png"] == "QUJD"  # the canvas inside the output widget
     assert outs[2].data["text/html"] == "<b>t = 0.5 s</b>"
     assert outs[3].data["image/png"] == "REVG"
-    assert outs[4].output_type == "stream" and len(outs) == 5  # self-loop and unknown: nothing
+    # a widget with no state keeps its own picture; a self-loop or an unknown one shows nothing
+    assert outs[4].data == {"image/png": "R0hJ", "text/plain": "view"}
+    assert outs[5].output_type == "stream" and len(outs) == 6
 
 
 def test_command_line_executes_only_what_it_is_told(tmp_path, capsys):

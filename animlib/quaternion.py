@@ -96,9 +96,16 @@ def _sqnorm(q: np.ndarray) -> np.ndarray:
     return np.einsum("...i,...i->...", q, q)
 
 
+def _sqnorm_check(q: np.ndarray) -> np.ndarray:
+    # for validation only: (q * q) @ ones is about twice as fast as einsum for a
+    # last axis of 4, but BLAS may round a batch differently from a single row,
+    # so results that are returned use the deterministic _sqnorm.
+    return (q * q) @ np.ones(q.shape[-1])
+
+
 def _require_unit(q: np.ndarray, name: str, n2: np.ndarray | None = None) -> None:
     if n2 is None:
-        n2 = _sqnorm(q)
+        n2 = _sqnorm_check(q)
     lo, hi = (1.0 - UNIT_TOLERANCE) ** 2, (1.0 + UNIT_TOLERANCE) ** 2
     # min and max propagate NaN, so these two reductions check finiteness as well
     if n2.size and not (n2.min() >= lo and n2.max() <= hi):
@@ -174,7 +181,7 @@ def _blocked(kernel, arrays, cores, out_core, unit=(), names=()):
         blk = [a[sl] if f else a for a, f in zip(flat, full, strict=True)]
         for i in unit:
             if full[i]:
-                n2 = _sqnorm(blk[i])
+                n2 = _sqnorm_check(blk[i])
                 if not (n2.min() >= lo and n2.max() <= hi):
                     _require_unit(arrays[i], names[i])      # raises, naming the global index
         r = kernel(*blk)
@@ -279,6 +286,13 @@ def mul(p, q) -> np.ndarray:
     Returns
     -------
     ndarray, shape (..., 4)
+
+    Notes
+    -----
+    Computed in the Cayley-Dickson form ``(a + b j)(c + d j)`` on complex views
+    of the arrays (twice as fast as 16 real products in numpy). numpy's
+    vectorised complex multiply may fuse multiply-adds, so an element of a
+    batch can differ from the same product computed alone in the last bit.
     """
     p, q = _arr(p, "p", finite=False), _arr(q, "q", finite=False)
     with np.errstate(invalid="ignore", over="ignore"):   # bad input is reported below
@@ -825,7 +839,8 @@ def slerp(p, q, t, shortest: bool = True) -> np.ndarray:
 
 
 def _slerp(p, q, t, shortest):
-    d = np.einsum("...i,...i->...", *np.broadcast_arrays(p, q))
+    pq = p * q
+    d = pq[..., 0] + pq[..., 1] + pq[..., 2] + pq[..., 3]
     if shortest:
         sign = np.where(d < 0, -1.0, 1.0)
         d = np.abs(d)
@@ -844,8 +859,12 @@ def _slerp(p, q, t, shortest):
     wb = np.where(t == 1.0, 1.0, wb)
     if shortest:
         wb *= sign
-    out = wa[..., None] * p
-    out += wb[..., None] * q
+    # wa p + wb q on complex views (..., 2): half the inner-loop overhead of (..., 4)
+    pc = np.ascontiguousarray(p).view(np.complex128)
+    qc = np.ascontiguousarray(q).view(np.complex128)
+    out = wa[..., None] * pc
+    out += wb[..., None] * qc
+    out = out.view(np.float64)
     if not shortest:
         anti = theta > np.pi - 1e-6
         if anti.any():

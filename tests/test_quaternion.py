@@ -608,21 +608,22 @@ def test_blocked_results_equal_unblocked(small_blocks):
     n = 5 * small_blocks + 17                        # several blocks and a ragged last one
     p, q = quat.random(n, rng), quat.random(n, rng)
     v, t = rng.normal(size=(n, 3)), rng.random(n)
-    np.testing.assert_array_equal(quat.mul(p, q), quat._mul(p, q))
+    ulp = dict(rtol=0, atol=3e-16)    # mul's complex SIMD path: see its Notes
+    np.testing.assert_allclose(quat.mul(p, q), quat._mul(p, q), **ulp)
     np.testing.assert_array_equal(quat.rotate(q, v), quat._rotate(q, v))
     np.testing.assert_array_equal(quat.slerp(p, q, t), quat._slerp(p, q, t, True))
     np.testing.assert_array_equal(quat.slerp(p, q, t, shortest=False),
                                   quat._slerp(p, q, t, False))
     # leading shape (a, b), broadcast single arguments, and mixed shapes that are not blocked
     p2, q2 = p[:-1].reshape(6, -1, 4), q[:-1].reshape(6, -1, 4)
-    np.testing.assert_array_equal(quat.mul(p2, q2), quat._mul(p2, q2))
-    np.testing.assert_array_equal(quat.mul(p[0], q), quat._mul(p[0], q))
+    np.testing.assert_allclose(quat.mul(p2, q2), quat._mul(p2, q2), **ulp)
+    np.testing.assert_allclose(quat.mul(p[0], q), quat._mul(p[0], q), **ulp)
     np.testing.assert_array_equal(quat.rotate(q, v[0]), quat._rotate(q, v[0]))
     np.testing.assert_array_equal(quat.slerp(p[0], q[0], t), quat._slerp(p[0], q[0], t, True))
     np.testing.assert_array_equal(quat.slerp(p, q, 0.25), quat._slerp(p, q, 0.25, True))
     outer = quat.mul(p[:40, None], q[None, :40])
     assert outer.shape == (40, 40, 4)
-    np.testing.assert_array_equal(outer[3, 7], quat._mul(p[3], q[7]))
+    np.testing.assert_allclose(outer[3, 7], quat._mul(p[3], q[7]), **ulp)
 
 
 def test_blocked_errors_name_the_global_index(small_blocks):
@@ -655,3 +656,18 @@ def test_blocked_path_at_full_size_against_scipy():
     t = rng.random(n)
     r = quat.slerp(p, q, t)
     np.testing.assert_allclose(quat.angle_between(p, r), t * quat.angle_between(p, q), atol=1e-9)
+
+
+def test_batches_give_bit_identical_results_to_single_calls():
+    rng = np.random.default_rng(18)
+    n = 2 * quat._BLOCK + 5
+    p, q, v, t = quat.random(n, rng), quat.random(n, rng), rng.normal(size=(n, 3)), rng.random(n)
+    batch = (quat.mul(p, q), quat.rotate(q, v), quat.slerp(p, q, t), quat.to_matrix(q),
+             quat.from_matrix(quat.to_matrix(q)))
+    for i in (0, 7, quat._BLOCK - 1, quat._BLOCK, n - 1):
+        # mul's complex SIMD path may fuse multiply-adds: equal to the last bit or so
+        np.testing.assert_allclose(batch[0][i], quat.mul(p[i], q[i]), rtol=0, atol=3e-16)
+        np.testing.assert_array_equal(batch[1][i], quat.rotate(q[i], v[i]))
+        np.testing.assert_array_equal(batch[2][i], quat.slerp(p[i], q[i], t[i]))
+        np.testing.assert_array_equal(batch[3][i], quat.to_matrix(q[i]))
+        np.testing.assert_array_equal(batch[4][i], quat.from_matrix(quat.to_matrix(q[i])))

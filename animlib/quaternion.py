@@ -827,10 +827,18 @@ def slerp(p, q, t, shortest: bool = True) -> np.ndarray:
     ``acos(|dot|)``: its rounding error near θ = 0 is large relative to θ but
     enters the weights only at second order, so the result stays within a few
     ulps; for θ = 0 (also when the dot rounds to 1) the weights are ``1 - t, t``.
+    ``sin θ`` is ``sqrt((1 - c)(1 + c))`` with ``c = cos θ`` (one sine fewer), and
+    the weights at ``t = 0`` and ``t = 1`` are set to exactly 1 and 0.
     With ``shortest=False`` and near-antipodal inputs (θ within 1e-6 of π), where
     the sine weights would cancel, the arc is built from ``p`` and the unit
     direction of ``q``'s component orthogonal to ``p`` (for exact antipodes any
     orthogonal direction: every such great half-circle is a valid answer).
+
+    Raises
+    ------
+    ValueError
+        If ``p`` or ``q`` is not unit (naming the first offending index), or
+        any argument has a wrong trailing shape or a non-finite value.
     """
     p, q, t = _arr(p, "p", finite=False), _arr(q, "q", finite=False), _t_array(t)
     out, _ = _blocked(lambda a, b, c: _slerp(a, b, c, shortest), [p, q, t], (1, 1, 0), (4,),

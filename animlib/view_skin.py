@@ -76,6 +76,7 @@ def skinning_comparison(mesh, palette_fn, *, methods=("lbs", "dqs", "spherical",
                         value: float = 0.0, limits=(0.0, 360.0), description: str = "twist °",
                         measure: Callable | None = None,
                         window_size: tuple[int, int] | None = None, view: str = "iso",
+                        anti_aliasing: bool = True,
                         jupyter_backend: str | None = None) -> SliderView:
     """The same mesh skinned by several methods side by side, driven by one slider.
 
@@ -93,6 +94,9 @@ def skinning_comparison(mesh, palette_fn, *, methods=("lbs", "dqs", "spherical",
         A number to show per method under the sliders (e.g. the mid-ring radius).
     view : {"iso", "xy", "xz"}
         Camera direction.
+    anti_aliasing : bool
+        Keep pyvista's multisampling (default). Off, a software-rendered
+        update of a 20 000-vertex mesh is about three times faster.
 
     Returns
     -------
@@ -111,6 +115,8 @@ def skinning_comparison(mesh, palette_fn, *, methods=("lbs", "dqs", "spherical",
     if window_size is None:
         window_size = (min(230 * n, 920), 260)
     p = pv.Plotter(off_screen=True, window_size=list(window_size), shape=(1, n), border=False)
+    if not anti_aliasing:
+        p.ren_win.SetMultiSamples(0)
     p.set_background("white")
     polys, last = {}, {}
     for i, m in enumerate(methods):

@@ -268,3 +268,24 @@ def test_copy_of_asset_folder_loads_from_anywhere(gltf_dir, tmp_path):
     shutil.copytree(gltf_dir / "SimpleSkin", tmp_path / "ss")
     m = gltf.load(tmp_path / "ss" / "SimpleSkin.gltf")
     assert m.mesh.vertices.shape == (10, 3)
+
+
+def test_sparse_accessor_overrides_its_base(tmp_path):
+    doc, blob, _ = _tiny()
+    # move vertex 3 by a sparse POSITION accessor: index 3 -> (0.5, 3.0, 0)
+    extra = (np.array([3], np.uint16).tobytes() + b"\0\0"
+             + np.array([0.5, 3.0, 0], np.float32).tobytes())
+    blob2 = blob + extra
+    doc["buffers"] = [{"byteLength": len(blob2), "uri": _data_uri(blob2)}]
+    doc["bufferViews"] += [{"buffer": 0, "byteOffset": len(blob), "byteLength": 2},
+                           {"buffer": 0, "byteOffset": len(blob) + 4, "byteLength": 12}]
+    nv = len(doc["bufferViews"])
+    doc["accessors"][1]["sparse"] = {"count": 1,
+                                     "indices": {"bufferView": nv - 2, "componentType": 5123},
+                                     "values": {"bufferView": nv - 1}}
+    m = gltf.load(_write(tmp_path, doc))
+    np.testing.assert_allclose(m.mesh.vertices[3], [0.5, 3.0, 0.0])
+    np.testing.assert_allclose(m.mesh.vertices[:3], [[-0.5, 0, 0], [0.5, 0, 0], [-0.5, 2, 0]])
+    doc["accessors"][1]["sparse"]["count"] = 5              # runs past its values view
+    with pytest.raises(ValueError, match=r"accessors\[1\]\.sparse\.indices: 5 elements"):
+        gltf.load(_write(tmp_path, doc))

@@ -6,7 +6,8 @@ accessor itself so that it can check it:
 
 - a buffer URI must stay inside the model's folder (``../`` or an absolute path
   is a ``ValueError``), the file must exist and hold ``byteLength`` bytes;
-- an accessor must fit inside its buffer view, and the view inside its buffer.
+- an accessor must fit inside its buffer view, and the view inside its buffer
+  (sparse accessors too: their indices must stay below the accessor's count).
 
 What is returned (:class:`GltfModel`):
 
@@ -149,8 +150,43 @@ def _load_buffers(g, folder: Path, blob: bytes | None) -> list:
     return out
 
 
+def _read_view(g, buffers, view_index, byte_offset, count, dt, nc, what) -> np.ndarray:
+    """``count`` elements of ``nc`` components from a buffer view, bounds-checked."""
+    if view_index is None or not (0 <= view_index < len(g.bufferViews or [])):
+        raise _err(f"{what}: bufferView {view_index} out of range")
+    v = g.bufferViews[view_index]
+    if not (0 <= v.buffer < len(buffers)):
+        raise _err(f"bufferViews[{view_index}]: buffer {v.buffer} out of range")
+    buf = buffers[v.buffer]
+    v_off = int(v.byteOffset or 0)
+    v_len = int(v.byteLength)
+    if v_off + v_len > len(buf):
+        raise _err(f"bufferViews[{view_index}]: bytes {v_off}..{v_off + v_len} run past "
+                   f"buffer {v.buffer} ({len(buf)} bytes)")
+    elem = nc * dt.itemsize
+    stride = int(v.byteStride or elem)
+    off = int(byte_offset or 0)
+    need = off + (stride * (count - 1) + elem if count else 0)
+    if need > v_len:
+        raise _err(f"{what}: {count} elements of {elem} bytes (stride {stride}) "
+                   f"from offset {off} need {need} bytes but bufferView {view_index} "
+                   f"has {v_len}")
+    start = v_off + off
+    if count == 0:
+        return np.zeros((0, nc), dtype=dt)
+    if stride == elem:
+        return np.frombuffer(buf, dtype=dt, count=count * nc, offset=start).reshape(count, nc)
+    # interleaved: take each element's bytes out of its stride
+    rows = np.frombuffer(buf, dtype=np.uint8, count=need - off, offset=start)
+    rows = np.concatenate([rows, np.zeros(count * stride - len(rows), np.uint8)])
+    return rows.reshape(count, stride)[:, :elem].copy().view(dt).reshape(count, nc)
+
+
 def _accessor(g, buffers, index: int) -> np.ndarray:
-    """Read accessor ``index`` as float64 or integer array ``(count, ncomp)``."""
+    """Read accessor ``index`` as float64 or integer array ``(count, ncomp)``.
+
+    Sparse accessors are applied on top of their base (the buffer view, or zeros).
+    """
     if index is None or not (0 <= index < len(g.accessors or [])):
         raise _err(f"accessors: index {index!r} out of range")
     a = g.accessors[index]
@@ -158,42 +194,30 @@ def _accessor(g, buffers, index: int) -> np.ndarray:
         raise _err(f"accessors[{index}]: unknown componentType {a.componentType}")
     if a.type not in _NCOMP:
         raise _err(f"accessors[{index}]: unknown type {a.type!r}")
-    if getattr(a, "sparse", None) is not None:
-        raise _err(f"accessors[{index}]: sparse accessors are not supported")
     dt = np.dtype(_COMPONENT[a.componentType]).newbyteorder("<")
     nc = _NCOMP[a.type]
     count = int(a.count)
     if a.bufferView is None:
         arr = np.zeros((count, nc), dtype=dt)
     else:
-        if not (0 <= a.bufferView < len(g.bufferViews or [])):
-            raise _err(f"accessors[{index}]: bufferView {a.bufferView} out of range")
-        v = g.bufferViews[a.bufferView]
-        if not (0 <= v.buffer < len(buffers)):
-            raise _err(f"bufferViews[{a.bufferView}]: buffer {v.buffer} out of range")
-        buf = buffers[v.buffer]
-        v_off = int(v.byteOffset or 0)
-        v_len = int(v.byteLength)
-        if v_off + v_len > len(buf):
-            raise _err(f"bufferViews[{a.bufferView}]: bytes {v_off}..{v_off + v_len} run past "
-                       f"buffer {v.buffer} ({len(buf)} bytes)")
-        elem = nc * dt.itemsize
-        stride = int(v.byteStride or elem)
-        off = int(a.byteOffset or 0)
-        need = off + (stride * (count - 1) + elem if count else 0)
-        if need > v_len:
-            raise _err(f"accessors[{index}]: {count} elements of {elem} bytes (stride {stride}) "
-                       f"from offset {off} need {need} bytes but bufferView {a.bufferView} "
-                       f"has {v_len}")
-        start = v_off + off
-        if count == 0:
-            arr = np.zeros((0, nc), dtype=dt)
-        elif stride == elem:
-            arr = np.frombuffer(buf, dtype=dt, count=count * nc, offset=start).reshape(count, nc)
-        else:  # interleaved: take each element's bytes out of its stride
-            rows = np.frombuffer(buf, dtype=np.uint8, count=need - off, offset=start)
-            rows = np.concatenate([rows, np.zeros(count * stride - len(rows), np.uint8)])
-            arr = rows.reshape(count, stride)[:, :elem].copy().view(dt).reshape(count, nc)
+        arr = _read_view(g, buffers, a.bufferView, a.byteOffset, count, dt, nc,
+                         f"accessors[{index}]")
+    sp = getattr(a, "sparse", None)
+    if sp is not None:
+        n = int(sp.count)
+        it = _COMPONENT.get(sp.indices.componentType)
+        if it is None or np.dtype(it).kind != "u":
+            raise _err(f"accessors[{index}].sparse: index componentType "
+                       f"{sp.indices.componentType} is not an unsigned integer")
+        idx = _read_view(g, buffers, sp.indices.bufferView, sp.indices.byteOffset, n,
+                         np.dtype(it).newbyteorder("<"), 1,
+                         f"accessors[{index}].sparse.indices")[:, 0].astype(np.int64)
+        val = _read_view(g, buffers, sp.values.bufferView, sp.values.byteOffset, n, dt, nc,
+                         f"accessors[{index}].sparse.values")
+        if n and idx.max() >= count:
+            raise _err(f"accessors[{index}].sparse: index {int(idx.max())} past count {count}")
+        arr = arr.copy()
+        arr[idx] = val
     if a.normalized and dt.kind in "iu":
         info = np.iinfo(dt)
         arr = np.maximum(arr.astype(np.float64) / info.max, -1.0)

@@ -1,0 +1,99 @@
+"""Benchmark: channel compression of the CMU clips at ACL's error metric.
+
+ACL (the Animation Compression Library) measures error on virtual vertices 3 cm
+from every joint, through the hierarchy, with a threshold of 0.01 cm; on the CMU
+database it reports 21.77:1 (v2.1.0; raw = 10 float32 per joint per sample). This
+script compresses the CMU takes of ``../shared/assets/bvh`` with
+:func:`animlib.compress.compress` at that metric and prints, measured in the same
+run:
+
+- ``animlib``: size ratio, max and 99th-percentile shell error, compression time,
+  decompression time of every frame;
+- ``lzma`` (Python's standard library, lossless) and ``float16`` (every value
+  rounded to half precision) on the same raw float32 streams, as peers.
+
+The CMU length unit is checked against the skeleton's height (1 unit = 0.056444 m
+makes subject 02 about 1.7 m tall). The takes start with a T-pose frame, which is
+dropped (as a clean-up pass would). Two sample rates are reported: the file's
+120 fps and 24 fps (resampled), the rate of the CMU FBX conversion that ACL's
+published numbers use.
+
+Run: ``python benchmarks/bench_compress.py [--tolerance-cm 0.01]``.
+"""
+from __future__ import annotations
+
+import argparse
+import lzma
+import time
+from pathlib import Path
+
+import numpy as np
+
+from animlib import compress as cz
+from animlib import mocap
+from animlib.io import bvh
+from animlib.skeleton import Pose
+
+ASSETS = Path(__file__).resolve().parents[1].parent / "shared" / "assets" / "bvh"
+CMU_TO_METRES = 0.056444
+ACL_CMU = "ACL v2.1.0 on the CMU database (24 fps): 21.77:1, max 0.0495 cm, p99 0.0089 cm"
+
+
+def raw_streams(pose: Pose) -> np.ndarray:
+    """The raw 10 float32 per joint per sample."""
+    return np.concatenate([pose.scale, pose.rotation, pose.translation], -1).astype(np.float32)
+
+
+def float16_error(sk, pose):
+    h = raw_streams(pose).astype(np.float16).astype(float)
+    q = h[..., 3:7] / np.linalg.norm(h[..., 3:7], axis=-1, keepdims=True)
+    return cz.shell_error(sk, pose, Pose(h[..., :3], q, h[..., 7:]))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tolerance-cm", type=float, default=0.01)
+    args = ap.parse_args(argv)
+    files = sorted(ASSETS.glob("*.bvh")) if ASSETS.is_dir() else []
+    if not files:
+        print(f"CMU clips not found in {ASSETS}; nothing to measure")
+        return
+    tol = args.tolerance_cm / 100.0
+    takes = [mocap.drop_tpose(bvh.load(f, length_scale=CMU_TO_METRES)) for f in files]
+    first = bvh.load(files[0], length_scale=CMU_TO_METRES)
+    pts = first.world_positions(end_sites=True)[0]
+    print(f"CMU unit check: T-pose height {pts[:, 1].max() - pts[:, 1].min():.3f} m "
+          f"with 1 unit = {100 * CMU_TO_METRES:.2f} cm")
+    print(f"metric: shell distance 3 cm, tolerance {args.tolerance_cm:g} cm; "
+          f"raw = 10 float32 per joint per sample")
+    for fps in (None, 24.0):
+        items = []
+        for f, m in zip(files, takes, strict=True):
+            mm = m if fps is None else mocap.resample(m, fps)
+            items.append((f.stem, mm.skeleton, mm.pose, mm.fps))
+        t0 = time.perf_counter()
+        rep, comp = cz.report(items, tolerance=tol, progress=False)
+        t_comp = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        for c in comp:
+            c.decompress()
+        t_dec = time.perf_counter() - t0
+        frames = sum(c.n_frames for c in comp)
+        raw = b"".join(raw_streams(p).tobytes() for _, _, p, _ in items)
+        lz = len(lzma.compress(raw, preset=9))
+        f16 = np.concatenate([float16_error(sk, p).ravel() for _, sk, p, _ in items])
+        rate = "120 fps (file)" if fps is None else "24 fps (resampled)"
+        print(f"\n== {rate}: {len(items)} clips, {frames} frames ==")
+        print(rep)
+        print(f"animlib : ratio {rep.ratio:6.2f}:1  max {100 * rep.max_error:.4f} cm  "
+              f"p99 {100 * rep.p99_error:.4f} cm  compress {t_comp:.2f} s, decompress all "
+              f"frames {1e3 * t_dec:.1f} ms")
+        print(f"lzma    : ratio {len(raw) / lz:6.2f}:1  (lossless)")
+        print(f"float16 : ratio {2.0:6.2f}:1  max {100 * f16.max():.4f} cm  "
+              f"p99 {100 * np.percentile(f16, 99):.4f} cm")
+        print(f"animlib / lzma size ratio: {lz / rep.compressed_bytes:.1f}x smaller")
+    print(f"\nreference (not run here): {ACL_CMU}")
+
+
+if __name__ == "__main__":
+    main()

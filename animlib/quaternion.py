@@ -867,12 +867,16 @@ def _slerp(p, q, t, shortest):
     wb = np.where(t == 1.0, 1.0, wb)
     if shortest:
         wb *= sign
-    # wa p + wb q on complex views (..., 2): half the inner-loop overhead of (..., 4)
-    pc = np.ascontiguousarray(p).view(np.complex128)
-    qc = np.ascontiguousarray(q).view(np.complex128)
-    out = wa[..., None] * pc
-    out += wb[..., None] * qc
-    out = out.view(np.float64)
+    # wa p + wb q component by component: broadcasting wa[..., None] against a
+    # last axis of 4 runs numpy's inner loop 4 elements at a time, which is slower
+    shape = np.broadcast_shapes(wa.shape, p.shape[:-1], q.shape[:-1])
+    out = np.empty(shape + (4,))
+    tmp = np.empty(shape)
+    for k in range(4):                          # the 4 components
+        o = out[..., k]
+        np.multiply(wa, p[..., k], out=o)
+        np.multiply(wb, q[..., k], out=tmp)
+        o += tmp
     if not shortest:
         anti = theta > np.pi - 1e-6
         if anti.any():

@@ -157,9 +157,9 @@ def bench_slider(n_target=20_000):
         key = f"{method}, {'default multisampling' if samples is None else 'no multisampling'}"
         out[key] = (float(np.min(times)), float(np.median(times)))
     # the lessons' own slider view: SliderView.set = skin + render + screenshot + PNG
-    from animlib import view_skin
+    from animlib import view
 
-    sv = view_skin.skinning_comparison(mesh, lambda a: models.twist_palette(mesh, a),
+    sv = view.skinning_comparison(mesh, lambda a: models.twist_palette(mesh, a),
                                        methods=("dqs",), window_size=(480, 360),
                                        anti_aliasing=False)
     times = []
@@ -168,7 +168,7 @@ def bench_slider(n_target=20_000):
         sv.set(angle=float(deg))
         times.append(time.perf_counter() - t0)
     sv.plotter.close()
-    out["view_skin.skinning_comparison SliderView.set (dqs, PNG included)"] = (
+    out["view.skinning_comparison SliderView.set (dqs, PNG included)"] = (
         float(np.min(times[1:])), float(np.median(times[1:])))
     return len(mesh.vertices), out
 

@@ -354,7 +354,7 @@ def test_dqs_blend_checker_verdicts():
 
 def test_views_render_and_slider_changes_the_picture():
     from animlib import models
-    from animlib import view_skin as view
+    from animlib import view
     from animlib.view import screenshot
 
     mesh = models.candy_cylinder(2, rings=21, segments=16)

@@ -100,7 +100,8 @@ def _sqnorm_check(q: np.ndarray) -> np.ndarray:
     # for validation only: (q * q) @ ones is about twice as fast as einsum for a
     # last axis of 4, but BLAS may round a batch differently from a single row,
     # so results that are returned use the deterministic _sqnorm.
-    return (q * q) @ np.ones(q.shape[-1])
+    with np.errstate(over="ignore", invalid="ignore"):   # huge or NaN input fails below
+        return (q * q) @ np.ones(q.shape[-1])
 
 
 def _require_unit(q: np.ndarray, name: str, n2: np.ndarray | None = None) -> None:
@@ -110,7 +111,8 @@ def _require_unit(q: np.ndarray, name: str, n2: np.ndarray | None = None) -> Non
     # min and max propagate NaN, so these two reductions check finiteness as well
     if n2.size and not (n2.min() >= lo and n2.max() <= hi):
         check_finite(q, name)
-        check_unit(q, name)
+        with np.errstate(over="ignore"):
+            check_unit(q, name)
 
 
 def _require_nonzero(n2: np.ndarray, name: str) -> None:

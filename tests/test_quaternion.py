@@ -671,3 +671,15 @@ def test_batches_give_bit_identical_results_to_single_calls():
         np.testing.assert_array_equal(batch[2][i], quat.slerp(p[i], q[i], t[i]))
         np.testing.assert_array_equal(batch[3][i], quat.to_matrix(q[i]))
         np.testing.assert_array_equal(batch[4][i], quat.from_matrix(quat.to_matrix(q[i])))
+
+
+def test_huge_inputs_fail_cleanly_without_warnings():
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ValueError, match=r"q: .* not unit \(norm inf"):
+            quat.rotate([1e200, 0, 0, 0], [1.0, 0, 0])
+        with pytest.raises(ValueError, match="p: .* not unit"):
+            quat.slerp([1e300, 1e300, 0, 0], quat.identity(), 0.5)
+        with pytest.raises(ValueError, match="overflows"):
+            quat.mul([1e300, 0, 0, 0], [1e300, 0, 0, 0])

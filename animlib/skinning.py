@@ -598,21 +598,35 @@ def _dq_move(b, s2, x, translate):
     parts = np.ascontiguousarray(b[:, :8 if translate else 4].T)
     w, cx, cy, cz = parts[:4]
     vx, vy, vz = np.ascontiguousarray(x.T)
-    tx = cy * vz - cz * vy + w * vx          # t = c0 × x + a0 x
-    ty = cz * vx - cx * vz + w * vy
-    tz = cx * vy - cy * vx + w * vz
-    ox = cy * tz - cz * ty                   # c0 × t
-    oy = cz * tx - cx * tz
-    oz = cx * ty - cy * tx
+    mul = np.multiply
+    # in-place arithmetic on one scratch block: no fresh (page-faulting) temporaries
+    tx, ty, tz, ox, oy, oz, tmp = np.empty((7, len(w)))
+    # t = c0 × x + a0 x, one component row at a time
+    for t, (p1, q1, p2, q2), xk in ((tx, (cy, vz, cz, vy), vx), (ty, (cz, vx, cx, vz), vy),
+                                    (tz, (cx, vy, cy, vx), vz)):
+        mul(p1, q1, out=t)
+        t -= mul(p2, q2, out=tmp)
+        t += mul(w, xk, out=tmp)
+    # o = c0 × t
+    for o, (p1, q1, p2, q2) in ((ox, (cy, tz, cz, ty)), (oy, (cz, tx, cx, tz)),
+                                (oz, (cx, ty, cy, tx))):
+        mul(p1, q1, out=o)
+        o -= mul(p2, q2, out=tmp)
     if translate:
+        # + a0 ce − ae c0 + c0 × ce
         e0, ex, ey, ez = parts[4:]
-        ox += w * ex - e0 * cx + (cy * ez - cz * ey)
-        oy += w * ey - e0 * cy + (cz * ex - cx * ez)
-        oz += w * ez - e0 * cz + (cx * ey - cy * ex)
+        for o, ec, c, (p1, q1, p2, q2) in ((ox, ex, cx, (cy, ez, cz, ey)),
+                                           (oy, ey, cy, (cz, ex, cx, ez)),
+                                           (oz, ez, cz, (cx, ey, cy, ex))):
+            o += mul(w, ec, out=tmp)
+            o -= mul(e0, c, out=tmp)
+            o += mul(p1, q1, out=tmp)
+            o -= mul(p2, q2, out=tmp)
     out = np.empty_like(x)
-    out[:, 0] = vx + s2 * ox
-    out[:, 1] = vy + s2 * oy
-    out[:, 2] = vz + s2 * oz
+    for k, (o, v) in enumerate(((ox, vx), (oy, vy), (oz, vz))):
+        o *= s2
+        o += v
+        out[:, k] = o
     return out
 
 

@@ -81,9 +81,25 @@ for _ in range(3):                                    # blocks in turn: same mac
         t0 = time.perf_counter()
         sk.dqs(v, joints, weights, pal)
         t_ours.append(time.perf_counter() - t0)
+res = {"igl": min(t_igl), "ours": min(t_ours), "numpy": np.__version__,
+       "diff": float(np.abs(u - ours).max())}
+# libigl's dqs runs on all cores (igl::parallel_for), numpy on one: time both on one core too
+import os
+if hasattr(os, "sched_setaffinity") and len(os.sched_getaffinity(0)) > 1:
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    t1, t2 = [], []
+    for _ in range(3):
+        for _ in range(int(sys.argv[3]) // 3):
+            t0 = time.perf_counter()
+            igl.dqs(v, w, q, t)
+            t1.append(time.perf_counter() - t0)
+        for _ in range(int(sys.argv[3]) // 3):
+            t0 = time.perf_counter()
+            sk.dqs(v, joints, weights, pal)
+            t2.append(time.perf_counter() - t0)
+    res["igl_1core"], res["ours_1core"] = min(t1), min(t2)
 np.save(sys.argv[2], u)
-print(json.dumps({"igl": min(t_igl), "ours": min(t_ours), "numpy": np.__version__,
-                  "diff": float(np.abs(u - ours).max())}))
+print(json.dumps(res))
 """
 
 
@@ -208,6 +224,10 @@ def main():
         print(f"  {label} {info['igl'] * 1e3:8.2f} ms, animlib dqs in the same process "
               f"{info['ours'] * 1e3:.2f} ms (max |diff| {err:.1e}); "
               f"animlib dqs / libigl dqs = {info['ours'] / info['igl']:.2f}  (target <= 2)")
+        if "igl_1core" in info:
+            print(f"    both pinned to one core: libigl {info['igl_1core'] * 1e3:.2f} ms, animlib "
+                  f"{info['ours_1core'] * 1e3:.2f} ms, ratio "
+                  f"{info['ours_1core'] / info['igl_1core']:.2f} (libigl's dqs is multi-threaded)")
 
     try:
         n, out = bench_slider()

@@ -243,7 +243,7 @@ def _errors(page) -> list[str]:
     texts = page.evaluate(
         "() => [...document.querySelectorAll("
         "'.jp-OutputArea-output[data-mime-type=\"application/vnd.jupyter.stderr\"]')]"
-        ".map(e => e.innerText)")
+        ".map(e => e.textContent)")
     return [t for t in texts if "Traceback" in t or re.search(r"^\w+Error\b", t, re.M)]
 
 
@@ -341,7 +341,7 @@ def test_harness_sees_change_and_no_change(lab, browser):
 
 @pytest.mark.parametrize("lesson", lessons_with_sliders(NOTEBOOKS), ids=lambda p: p.name)
 def test_moving_a_slider_changes_the_figure(lab, browser, lesson):
-    base, token, _ = lab
+    base, token, root = lab
     page = browser.new_page()
     try:
         _run_all(page, lesson.name, base, token)
@@ -350,7 +350,10 @@ def test_moving_a_slider_changes_the_figure(lab, browser, lesson):
         errors = _errors(page)
         assert not errors, f"{lesson.name} raised in JupyterLab:\n" + "\n".join(errors)
         unrun = [i for i, p in enumerate(_prompts(page)) if not re.fullmatch(r"\[\d+\]:", p)]
-        assert not unrun, f"{lesson.name}: code cells {unrun} did not run"
+        log = (root.parent / "jupyterlab.log").read_text(errors="replace").splitlines()
+        assert not unrun, (f"{lesson.name}: code cells {unrun} did not run; JupyterLab's log "
+                           "ends:\n" + "\n".join(line for line in log[-40:]
+                                                  if "without encryption" not in line))
         results = _move_sliders(page, lesson.stem)
     finally:
         page.close()

@@ -76,7 +76,7 @@ def check_finite(a: np.ndarray, name: str) -> None:
     bad = ~np.isfinite(a)
     if bad.any():
         idx = first_bad_index(bad)
-        raise ValueError(f"{name}: non-finite value {a[idx]!r} at index {_fmt_index(idx)}")
+        raise ValueError(f"{name}: non-finite value {float(a[idx])} at index {_fmt_index(idx)}")
 
 
 def check_unit(q: np.ndarray, name: str, tol: float = UNIT_TOLERANCE) -> None:

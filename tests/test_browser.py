@@ -8,8 +8,8 @@ of ``notebooks/`` (so autosave never writes outputs into the repository), and De
 ``/lab/tree/<nb>?reset``, *Run -> Run All Cells*, wait until the kernel is idle, check
 that no cell raised, then for each slider (up to ``MAX_SLIDERS`` per lesson) press arrow
 keys on its handle and compare screenshots of its cell's output (sliders masked): the
-figure must change, and stay a figure (not a frame of noise). Screenshots are saved
-under ``tests/artifacts/browser/`` for a person to look at.
+figure must change, and stay a figure (not a frame of noise). Screenshots (before,
+after, difference) are saved under ``tests/artifacts/browser/`` for a person to look at.
 
 A tiny demo notebook written here checks the harness itself both ways: a slider that
 redraws its figure is seen as changed, a slider whose figure ignores it is not.
@@ -295,7 +295,7 @@ def _move_sliders(page, stem: str) -> list[tuple[str, float]]:
                               " ' '), ' jp-CodeCell ')][1]")
         slider.scroll_into_view_if_needed()
         area = cell.locator(".jp-Cell-outputArea").first
-        masks = [cell.locator(".widget-slider, .widget-readout, .widget-label")]
+        masks = [cell.locator(".widget-slider, .widget-readout, .widget-label, .jp-OutputPrompt")]
         handle = slider.locator(".noUi-handle, input[type=range]").first
         label = slider.locator(".widget-label").first.text_content() or ""
         label = label.strip() or f"slider {k}"
@@ -321,6 +321,11 @@ def _move_sliders(page, stem: str) -> list[tuple[str, float]]:
             f"{stem}: after moving slider {label!r} the output is noise, not a figure "
             f"(neighbour jump {_snow(b):.1f} vs {_snow(a):.1f} before; a frame rendered outside "
             f"the kernel's main thread looks like this); see {ARTIFACTS / tag}-after.png")
+        if a.shape == b.shape:  # what changed, dark on white, for a person to look at
+            from PIL import Image
+
+            diff = 255 - np.clip(np.abs(a - b).max(axis=-1) * 4, 0, 255).astype(np.uint8)
+            Image.fromarray(diff).save(ARTIFACTS / f"{tag}-diff.png")
         results.append((label, _changed_fraction(a, b)))
     return results
 

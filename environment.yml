@@ -10,6 +10,7 @@ dependencies:
   - python>=3.10
   - pip
   - numpy>=1.24
+  - scipy>=1.11
   - matplotlib>=3.7
   - pyvista>=0.43
   - trame
@@ -28,7 +29,6 @@ dependencies:
   - hypothesis>=6.90
   - ruff>=0.4
   - pyyaml>=6
-  - scipy>=1.11             # the tests cross-check against scipy
   - playwright>=1.40
   # bench
   - quaternion>=2023.0        # numpy-quaternion on PyPI
@@ -37,4 +37,5 @@ dependencies:
       - splines>=0.3
       - ikpy>=3.3
       - bvhio>=1.0
+      - libigl>=2.5
       - -e .

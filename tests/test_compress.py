@@ -154,3 +154,26 @@ def test_cmu_clip_meets_the_shell_tolerance(assets):
     c = cz.compress(m.skeleton, m.pose, m.fps, tolerance=1e-4)   # 0.01 cm
     assert c.max_error <= 1e-4
     assert c.ratio > 8
+
+
+def test_checker_smallest_three_verdicts():
+    from animlib import check
+
+    def right(q, b):
+        return cz.dequantize_rotations(*cz.quantize_rotations(q, b), b)
+
+    def drop_w(q, b):                  # the classic shortcut: always drop w
+        q = q if q[0] >= 0 else -q
+        n = (1 << b) - 1
+        c = (np.round((np.clip(q[1:] * np.sqrt(2), -1, 1) + 1) / 2 * n) / n * 2 - 1) / np.sqrt(2)
+        return np.concatenate([[np.sqrt(max(0.0, 1 - (c * c).sum()))], c])
+
+    assert check.smallest_three(right).status == "passed"
+    r = check.smallest_three(drop_w)
+    failed = {s.name for s in r.subtests if not s.passed}
+    assert "rotations near 180° (w ≈ 0)" in failed and r.status == "failed"
+
+    def stub(q, b):
+        raise NotImplementedError
+
+    assert check.smallest_three(stub).status == "not attempted"

@@ -1,4 +1,4 @@
-"""Checkers for the blending exercises (lesson 08).
+"""Checkers for the blending and compression exercises (lessons 08, 09).
 
 * ``lerp_pose(fn)`` -- ``fn(a, b, t) -> Pose``: the SQT blend of two local poses
   ``a, b`` (:class:`animlib.skeleton.Pose` of ``J`` joints, no frame axis) at a
@@ -8,7 +8,12 @@
   (difference) pose in local space: rotation ``r⁻¹ · q``, translation
   ``t − t_r``, scale ``s / s_r``. Compared with :func:`animlib.blend.difference`.
 
-The output may be a ``Pose`` or a tuple ``(scale, rotation, translation)``.
+* ``smallest_three(fn)`` -- ``fn(q, bits) -> (4,)``: quantise a unit quaternion
+  ``q (4,)`` as *smallest three* with ``bits`` bits per kept component and
+  dequantise it again. Judged by the rotation angle to the original ``q`` against
+  the bound of the bit rate (``4 · √2 / (2^bits − 1)``) and by the unit norm.
+
+The output of the first two may be a ``Pose`` or a tuple ``(scale, rotation, translation)``.
 The metric per joint is the largest of: the rotation angle (q ≡ −q, radians),
 the distance of translations and of scales, and ``| |q| − 1 |``.
 """
@@ -25,7 +30,7 @@ from . import pictures
 from ._core import Case, OutputProblem, SubTest, checker
 from .metrics import angle_error
 
-__all__ = ["lerp_pose", "difference_pose"]
+__all__ = ["lerp_pose", "difference_pose", "smallest_three"]
 
 TOL = 1e-9
 _SK = None
@@ -211,3 +216,74 @@ def _joint_xy(rec):
         m = forward_kinematics(sk, Pose(np.abs(a[:, :3]) + 1e-9, q, a[:, 7:]))
         res.append(m[:, :2, 3])
     return res[0], res[1]
+
+
+# -- smallest_three (lesson 09) -------------------------------------------------------------
+
+def _s3_bound(bits):
+    """Angle bound of a smallest-three round trip: each stored component off by half a step."""
+    step = np.sqrt(2.0) / ((1 << int(bits)) - 1)
+    return 4.0 * step
+
+
+def reference_smallest_three(q, bits):
+    """Quantise and dequantise one quaternion (:mod:`animlib.compress`)."""
+    from animlib import compress
+
+    return compress.dequantize_rotations(*compress.quantize_rotations(q, int(bits)), int(bits))
+
+
+def _s3_metric(out, ref, case):
+    """Rotation angle to the *original* quaternion, in units of the bound for the bits (≤ 1
+    passes), plus the norm error (a result must be a unit quaternion)."""
+    q, bits = case.args
+    out = np.asarray(out, float)
+    n = np.linalg.norm(out)
+    ang = angle_error(out / (n if n > 0 else 1.0), np.asarray(q, float))
+    return max(float(ang) / _s3_bound(bits), abs(n - 1) * 1e6)
+
+
+_s3_metric.unit = "× bound"
+
+
+def _s3_random(rng):
+    return [Case((q, b), f"random rotation, {b} bits") for q, b in
+            zip(quat.random(6, rng), (16, 16, 12, 12, 10, 20))]
+
+
+def _s3_largest(rng):
+    out = []
+    for k in range(4):                  # each component the largest in turn, negative too
+        q = rng.normal(scale=0.2, size=4)
+        q[k] = -1.0 if k % 2 else 1.0
+        out.append(Case((q / np.linalg.norm(q), 12), f"component {'wxyz'[k]} the largest "
+                         f"({'negative' if k % 2 else 'positive'})"))
+    return out
+
+
+def _s3_small_w(rng):
+    # w near 0: dropping w always (and rebuilding it from the norm) loses precision here
+    q = np.array([0.002, 0.6, -0.55, 0.58])
+    return [Case((q / np.linalg.norm(q), 8), "w ≈ 0 (a 180° rotation), 8 bits"),
+            Case((np.array([0.0, 0.0, 0.0, 1.0]), 10), "exactly 180° about z, 10 bits")]
+
+
+@checker(
+    reference=reference_smallest_three,
+    subtests=[
+        SubTest("random rotations within the quantisation bound", _s3_random, _s3_metric, 1.0,
+                "Scale each kept component from [−1/√2, 1/√2] to an integer in 0 … 2^bits − 1 "
+                "(round), then back; rebuild the dropped one as sqrt(1 − a² − b² − c²)."),
+        SubTest("drop the component of largest magnitude (any sign)", _s3_largest, _s3_metric,
+                1.0, "np.argmax(np.abs(q)); if that component is negative use −q (the same "
+                "rotation), so the rebuilt component is positive."),
+        SubTest("rotations near 180° (w ≈ 0)", _s3_small_w, _s3_metric, 1.0,
+                "Do not always drop w: when w is small, sqrt(1 − x² − y² − z²) amplifies the "
+                "quantisation error. Drop the largest component instead."),
+    ],
+    picture=pictures.series(lambda rec: (np.arange(4), np.asarray(rec.case.args[0], float),
+                                         np.asarray(rec.out, float)),
+                            xlabel="component (w, x, y, z)", ylabel="value"),
+)
+def smallest_three(fn):
+    """Check ``fn(q (4,), bits) -> (4,)``: a smallest-three quantise + dequantise round trip."""

@@ -248,7 +248,7 @@ _s3_metric.unit = "× bound"
 
 def _s3_random(rng):
     return [Case((q, b), f"random rotation, {b} bits") for q, b in
-            zip(quat.random(6, rng), (16, 16, 12, 12, 10, 20))]
+            zip(quat.random(6, rng), (16, 16, 12, 12, 10, 20), strict=True)]
 
 
 def _s3_largest(rng):

@@ -254,10 +254,10 @@ def view_skeleton_scene():
 
 def view_skin_weights():
     _view_env()
-    from animlib import models, view_skin
+    from animlib import models, view
 
     mesh = models.candy_cylinder(2, rings=21, segments=16)
-    return _screenshot(view_skin.weights_view(mesh, joint=1, window_size=(480, 300)))
+    return _screenshot(view.weights_view(mesh, joint=1, window_size=(480, 300)))
 
 
 def check_picture_lbs_wrong():
@@ -270,6 +270,29 @@ def check_picture_lbs_wrong():
         return np.einsum("vij,vj->vi", m[:, :3, :3], v) + m[:, :3, 3]
 
     return _wrong_result(check.lbs(rigid))
+
+
+def check_picture_two_bone_wrong():
+    """The checker's picture of a two-bone solution that points the arm straight at the target."""
+    from animlib import check
+
+    def straight(l1, l2, target):
+        t = np.asarray(target, float)
+        return np.array([np.arctan2(t[1], t[0]), 0.0])
+
+    return _wrong_result(check.two_bone_2d(straight))
+
+
+def check_picture_chain_fk_wrong():
+    """The checker's picture of planar FK that forgets to accumulate the angles."""
+    from animlib import check
+
+    def fk(angles, lengths):
+        a, l = np.asarray(angles, float), np.asarray(lengths, float)
+        steps = l[:, None] * np.stack([np.cos(a), np.sin(a)], -1)  # angles not summed
+        return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
+
+    return _wrong_result(check.chain_fk(fk))
 
 
 def _wrong_result(result):
@@ -313,7 +336,8 @@ CASES = [plot_frames_2d, plot_orthonormality_drift, plot_timings,
          plot_matrix_interpolation_error, plot_angle_vs_t, plot_ik_chain_and_convergence,
          plot_curves_basis, plot_curves_catmull_rom, view_rotated_object, view_frames,
          view_skeleton_scene, view_skin_weights, check_picture_mul_wrong,
-         check_picture_slerp_wrong, check_picture_hermite_wrong, check_picture_lbs_wrong]
+         check_picture_slerp_wrong, check_picture_hermite_wrong, check_picture_lbs_wrong,
+         check_picture_two_bone_wrong, check_picture_chain_fk_wrong]
 
 
 @pytest.mark.parametrize("case", CASES, ids=lambda f: f.__name__)

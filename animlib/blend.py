@@ -438,12 +438,7 @@ def difference_clip(clip: Clip, reference=None, *, fps: float = 30.0, base=None,
         ref = _as_pose(reference, "reference")
     n = max(int(np.ceil(clip.duration * fps - 1e-9)), 1)
     times = np.linspace(0.0, clip.duration, n + 1)
-    pose = clip.sample(np.minimum(times, np.nextafter(clip.duration, 0)) if not clip.loop
-                       else times, base)
-    if clip.loop:  # closed cycle: the last key repeats the first
-        pose = Pose(np.concatenate([pose.scale[:-1], pose.scale[:1]]),
-                    np.concatenate([pose.rotation[:-1], pose.rotation[:1]]),
-                    np.concatenate([pose.translation[:-1], pose.translation[:1]]))
+    pose = clip.sample(times, base)   # a looping clip wraps: its last key repeats the first
     d = difference(pose, ref)
     return Clip.from_dense(clip.joint_names, times, d, interpolation="linear", loop=clip.loop,
                            name=name if name is not None else f"{clip.name}_additive",

@@ -43,7 +43,8 @@ from html.parser import HTMLParser
 from pathlib import Path
 from urllib.parse import unquote, urlsplit
 
-__all__ = ["build_site", "check_links", "find_lessons", "page_name", "kernel_env", "main"]
+__all__ = ["build_site", "check_links", "find_lessons", "page_name", "kernel_env",
+           "staticise_widgets", "LessonFailed", "SiteReport", "main"]
 
 INDEX_STEM = "00_index"
 WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
@@ -303,6 +304,10 @@ def check_links(site: str | os.PathLike) -> list[str]:
 # --------------------------------------------------------------------------- build
 
 
+class LessonFailed(RuntimeError):
+    """A lesson raised, timed out or killed its kernel while the site was built."""
+
+
 @dataclass
 class SiteReport:
     """What :func:`build_site` wrote."""
@@ -362,8 +367,9 @@ def build_site(src, dst, *, execute=True, timeout: int = 600, kernel_name: str =
     ValueError
         ``src`` is not a folder or holds no notebook, or ``execute`` names a
         notebook that is not in ``src``.
-    nbclient.exceptions.CellExecutionError
-        A lesson failed; the message names the notebook, the cell and the error.
+    LessonFailed
+        A lesson raised, a cell ran longer than ``timeout`` or the kernel died;
+        the message names the notebook, the cell and the error.
     """
     import nbformat
     from nbconvert import HTMLExporter
@@ -373,6 +379,8 @@ def build_site(src, dst, *, execute=True, timeout: int = 600, kernel_name: str =
     if not notebooks:
         raise ValueError(f"src: no notebooks (*.ipynb) in {str(src)!r}")
     names = [p.name for p in notebooks]
+    if isinstance(execute, str):
+        execute = [execute]
     if execute is True:
         run = set(names)
     elif execute is False:
@@ -398,7 +406,8 @@ def build_site(src, dst, *, execute=True, timeout: int = 600, kernel_name: str =
             nb = copy.deepcopy(loaded[path.name])
             if path.name in run:
                 from nbclient import NotebookClient
-                from nbclient.exceptions import CellExecutionError
+                from nbclient.exceptions import (CellExecutionError, CellTimeoutError,
+                                                 DeadKernelError)
 
                 if log:
                     log(f"executing {path.name} ...")
@@ -407,9 +416,10 @@ def build_site(src, dst, *, execute=True, timeout: int = 600, kernel_name: str =
                                         resources={"metadata": {"path": str(path.parent)}})
                 try:
                     client.execute(env=env, cwd=str(path.parent))
-                except CellExecutionError as exc:
-                    raise CellExecutionError(f"{path.name} failed:\n{exc}", exc.ename,
-                                             exc.evalue) from None
+                except (CellExecutionError, CellTimeoutError, DeadKernelError) as exc:
+                    plain = re.sub(r"\x1b\[[0-9;]*m", "", str(exc))  # no terminal colours
+                    raise LessonFailed(f"{path.name} failed ({type(exc).__name__}):\n{plain}") \
+                        from exc
                 report.seconds[path.name] = time.perf_counter() - t0
                 report.executed.append(path.name)
                 staticise_widgets(nb)
@@ -457,13 +467,11 @@ def main(argv=None) -> int:
                     help="execute only these notebooks (every page is still written)")
     ap.add_argument("--timeout", type=int, default=600, help="seconds allowed per cell")
     args = ap.parse_args(argv)
-    from nbclient.exceptions import CellExecutionError
-
     execute = False if args.no_execute else (args.only or True)
     try:
         report = build_site(args.src, args.dst, execute=execute, timeout=args.timeout,
                             log=lambda s: print(s, file=sys.stderr, flush=True))
-    except (ValueError, CellExecutionError) as exc:
+    except (ValueError, LessonFailed) as exc:
         print(f"animlib.site: {exc}", file=sys.stderr)
         return 1
     print(report)

@@ -12,7 +12,6 @@ from pathlib import Path
 
 import nbformat
 import pytest
-from nbclient.exceptions import CellExecutionError
 
 from animlib import site
 
@@ -144,9 +143,12 @@ def test_a_failing_lesson_names_itself(tmp_path):
     src = tmp_path / "nbs"
     src.mkdir()
     _write(src, "03_broken.ipynb", [v4.new_code_cell("1 / 0")])
-    with pytest.raises(CellExecutionError, match="03_broken.ipynb failed"):
+    with pytest.raises(site.LessonFailed, match=r"(?s)03_broken.ipynb failed .*ZeroDivisionError"):
         site.build_site(src, tmp_path / "out")
     assert site.main([str(src), str(tmp_path / "out")]) == 1
+    _write(src, "03_broken.ipynb", [v4.new_code_cell("import time\ntime.sleep(30)")])
+    with pytest.raises(site.LessonFailed, match=r"(?s)03_broken.ipynb failed .*Timeout"):
+        site.build_site(src, tmp_path / "out", timeout=1, execute="03_broken.ipynb")
 
 
 def test_without_an_index_the_list_is_the_index(tmp_path):

@@ -203,6 +203,20 @@ def plot_curves_catmull_rom():
     return _figure_image(fig)
 
 
+def plot_curves_speed_and_samples():
+    import matplotlib.pyplot as plt
+
+    from animlib import curves, plot_curves
+
+    pts = np.array([[0, 0], [1, 1.5], [2.5, 1.2], [3.2, -0.4], [4.5, 0.3]])
+    c = curves.CatmullRom(pts)
+    fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3), layout="constrained")
+    plot_curves.curve(c, ax=a)
+    plot_curves.samples(c.evaluate(np.linspace(c.grid[0], c.grid[-1], 13)), ax=a)
+    plot_curves.speed(c, ax=b, label="Catmull-Rom")
+    return _figure_image(fig)
+
+
 def _view_env():
     os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
     os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
@@ -334,7 +348,8 @@ def check_picture_hermite_wrong():
 
 CASES = [plot_frames_2d, plot_orthonormality_drift, plot_timings,
          plot_matrix_interpolation_error, plot_angle_vs_t, plot_ik_chain_and_convergence,
-         plot_curves_basis, plot_curves_catmull_rom, view_rotated_object, view_frames,
+         plot_curves_basis, plot_curves_catmull_rom, plot_curves_speed_and_samples,
+         view_rotated_object, view_frames,
          view_skeleton_scene, view_skin_weights, check_picture_mul_wrong,
          check_picture_slerp_wrong, check_picture_hermite_wrong, check_picture_lbs_wrong,
          check_picture_two_bone_wrong, check_picture_chain_fk_wrong]

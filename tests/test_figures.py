@@ -179,8 +179,6 @@ def plot_ik_chain_and_convergence():
 
     from animlib import plot
 
-    if not hasattr(plot, "ik_convergence"):
-        pytest.skip("animlib.plot has no IK figures yet")
     fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.5), layout="constrained")
     plot.ik_chain([[0, 0], [1, 0.2], [1.6, 0.9], [1.8, 1.5]], target=[1.9, 1.6], reach=2.2, ax=a)
     hist = 0.8 ** np.arange(21)[:, None] * np.array([1.0, 2.0, 0.5])

@@ -30,6 +30,7 @@ dependencies:
   - ruff>=0.4
   - pyyaml>=6
   - playwright>=1.40
+  - pytest-xdist>=3.5
   # bench
   - quaternion>=2023.0        # numpy-quaternion on PyPI
   - pytransform3d>=3.4

@@ -40,6 +40,12 @@ then the rigid parts ``(R, t)`` by the method (the two-phase scheme of Kavan et 
 2008, §4.2). With a rigid palette the first phase is skipped and the result is
 the method exactly. A reflection (``det M₃ < 0``) is a ``ValueError``.
 
+Per-frame loops: every method validates the weights and builds the sparse
+weight matrix on each call. Build an :class:`Influences` once per mesh
+(``mesh.influences()``) and pass it as ``joints`` with ``weights=None``; the
+result is bit-for-bit the same and DQS on 100 000 vertices runs about twice as
+fast (``benchmarks/bench_skinning.py``).
+
 Rig utilities: :func:`swing_twist` splits a rotation into swing and twist about a
 bone axis, :func:`twist_fraction` gives the rotation a helper joint carries when a
 twist is spread over several joints.
@@ -72,6 +78,7 @@ except ImportError:  # pragma: no cover - scipy is optional
 __all__ = [
     "WEIGHT_TOLERANCE",
     "SkinnedMesh",
+    "Influences",
     "palette",
     "validate_weights",
     "normalize_weights",
@@ -141,6 +148,10 @@ class SkinnedMesh:
     @property
     def n_joints(self) -> int:
         return int(self.bind_world.shape[0])
+
+    def influences(self) -> "Influences":
+        """The mesh's weights validated once (:class:`Influences`), for per-frame loops."""
+        return Influences(self.joints, self.weights, self.n_joints)
 
     def pyvista(self, vertices=None):
         """The mesh as a ``pyvista.PolyData`` (optionally with other positions)."""
@@ -225,7 +236,7 @@ def validate_weights(joints, weights, n_joints: int | None = None, *,
             f"weights: vertex {v} weights sum to {s[v]:.9g}, not 1 (tolerance {tol:g}); "
             "use normalize_weights"
         )
-    if n_joints is not None and j.size and (j.min() < 0 or j.max() >= n_joints):
+    if n_joints is not None and _out_of_range(j, n_joints):
         # an unused influence (weight 0) may carry any index, e.g. glTF's padding 0
         bad = ((j < 0) | (j >= n_joints)) & (w != 0.0)
         if bad.any():
@@ -235,6 +246,15 @@ def validate_weights(joints, weights, n_joints: int | None = None, *,
                 f"outside [0, {n_joints})"
             )
     return j, w
+
+
+def _out_of_range(j, n):
+    """Whether any int64 index lies outside ``[0, n)``: one unsigned comparison pass.
+
+    Seen as unsigned, a negative index is huge, so ``j ≥ n`` catches both ends
+    (one pass instead of a ``min`` and a ``max``).
+    """
+    return bool(j.size) and bool((j.view(np.uint64) >= n).any())
 
 
 def normalize_weights(weights) -> np.ndarray:
@@ -302,24 +322,146 @@ def to_dense(joints, weights, n_joints: int) -> np.ndarray:
     return out
 
 
-def _inputs(vertices, joints, weights, palette_, normals):
+class Influences:
+    """Vertex influences validated once, with their sparse weight matrix cached.
+
+    Every skinning function accepts an ``Influences`` in place of ``joints``
+    (with ``weights=None``): the weights are then not validated again and the
+    sparse ``(V, J)`` weight matrix is not rebuilt, which is what a per-frame
+    loop (a slider, a clip being played) wants. Build it once per mesh::
+
+        infl = Influences(mesh.joints, mesh.weights, mesh.n_joints)
+        for pal in palettes:
+            v = dqs(mesh.vertices, infl, None, pal)
+
+    The arrays are copied and made read-only, so the cache cannot go stale.
+
+    Parameters
+    ----------
+    joints : array_like of int, shape (V, K)
+    weights : array_like, shape (V, K)
+        Convex weights (:func:`validate_weights`, tolerance ``tol``).
+    n_joints : int
+        Number of joints ``J`` of the palettes this mesh will be skinned with.
+    tol : float, keyword-only
+        Weight tolerance, default :data:`WEIGHT_TOLERANCE`.
+
+    Raises
+    ------
+    ValueError
+        As :func:`validate_weights`, naming the offending vertex.
+    """
+
+    def __init__(self, joints, weights, n_joints: int, *, tol: float = WEIGHT_TOLERANCE,
+                 _copy: bool = True):
+        if isinstance(n_joints, bool) or int(n_joints) != n_joints or n_joints < 1:
+            raise ValueError(f"n_joints: must be a positive integer, got {n_joints!r}")
+        n_joints = int(n_joints)
+        j, w = validate_weights(joints, weights, n_joints, tol=tol)
+        if _out_of_range(j, n_joints):
+            j = np.where(w != 0.0, j, 0)       # unused influences may carry any index
+        if _copy:      # a temporary one (inside a single call) uses the arrays as they are
+            j, w = np.array(j, dtype=np.int64), np.array(w, dtype=np.float64)
+            j.setflags(write=False)
+            w.setflags(write=False)
+        self.joints, self.weights = j, w
+        self.n_joints = n_joints
+        self._matrix = None
+        self._pivot_matrix = None
+        self._pivots = None
+
+    @property
+    def n_vertices(self) -> int:
+        return int(self.joints.shape[0])
+
+    def __repr__(self) -> str:
+        return (f"Influences({self.n_vertices} vertices x {self.joints.shape[1]} influences, "
+                f"{self.n_joints} joints)")
+
+    @property
+    def pivots(self) -> np.ndarray:
+        """Each vertex's strongest joint (first on ties), shape ``(V,)``."""
+        if self._pivots is None:
+            j = self.joints
+            self._pivots = j[np.arange(len(j)), _strongest(self.weights)]
+        return self._pivots
+
+    def _csr(self, cols, n_cols):
+        nv, kk = self.joints.shape
+        idx = np.int32 if n_cols < 2**31 - 1 and nv * kk < 2**31 - 1 else np.int64
+        return _sparse.csr_matrix(
+            (self.weights.ravel(), cols.ravel().astype(idx),
+             np.arange(0, nv * kk + 1, kk, dtype=idx)), shape=(nv, n_cols))
+
+    def blend(self, table) -> np.ndarray:
+        """``out[v] = Σ_k w[v, k] table[j[v, k]]`` for a per-joint table ``(J, C)``.
+
+        The product of the sparse ``(V, J)`` weight matrix with the table (one
+        scipy CSR product; without scipy a loop over the K influence columns).
+        """
+        table = np.ascontiguousarray(table, dtype=np.float64)
+        if _sparse is None:
+            return _weighted_rows(self.joints, self.weights, table)
+        if self._matrix is None:
+            self._matrix = self._csr(self.joints, self.n_joints)
+        return np.asarray(self._matrix @ table)
+
+    def blend_aligned(self, qtab, table) -> np.ndarray:
+        """:meth:`blend` with every row of ``table`` flipped to its pivot's hemisphere.
+
+        The row of joint ``i`` is multiplied by ``s(i, p) = sign(q_i · q_p)``,
+        ``p`` the vertex's :attr:`pivots` joint and ``qtab`` ``(J, 4)`` the
+        joints' quaternions. The sign depends only on the pair ``(i, p)``, so it
+        is folded into a ``J² × C`` table indexed by ``i·J + p`` and the blend
+        stays one sparse product (no per-vertex dot products). The result does
+        not change when a joint's quaternion (and its table row) is negated.
+        """
+        table = np.ascontiguousarray(table, dtype=np.float64)
+        qtab = np.asarray(qtab, dtype=np.float64)
+        dots = qtab @ qtab.T
+        if np.all(dots >= 0.0):
+            return self.blend(table)          # nothing to flip (the common case)
+        nj = self.n_joints
+        sign = np.where(dots < 0.0, -1.0, 1.0)                       # (J, J): [i, p]
+        if _sparse is None:
+            s = sign.ravel()[self.joints * nj + self.pivots[:, None]]
+            return _weighted_rows(self.joints, self.weights * s, table)
+        if self._pivot_matrix is None:
+            self._pivot_matrix = self._csr(self.joints * nj + self.pivots[:, None], nj * nj)
+        big = (sign[:, :, None] * table[:, None, :]).reshape(nj * nj, table.shape[1])
+        return np.asarray(self._pivot_matrix @ big)
+
+
+def _inputs(vertices, joints, weights, n_joints, normals):
+    """Checked ``(vertices, Influences, normals)``; ``joints`` may be an :class:`Influences`."""
     v = as_float_array(vertices, "vertices", trailing=(3,))
     if v.ndim != 2:
         raise ValueError(f"vertices: expected shape (V, 3), got {v.shape}")
-    p = as_float_array(palette_, "palette", trailing=(4, 4))
-    if p.ndim != 3:
-        raise ValueError(f"palette: expected shape (J, 4, 4), got {p.shape}")
-    j, w = validate_weights(joints, weights, p.shape[0])
-    if j.shape[0] != v.shape[0]:
-        raise ValueError(f"weights: {j.shape[0]} rows but vertices has {v.shape[0]}")
-    if j.size and (j.min() < 0 or j.max() >= p.shape[0]):
-        j = np.where(w != 0.0, j, 0)       # unused influences may carry any index
+    if isinstance(joints, Influences):
+        if weights is not None:
+            raise ValueError("weights: must be None when joints is an Influences "
+                             "(it carries the weights)")
+        infl = joints
+        if infl.n_joints != n_joints:
+            raise ValueError(f"palette: has {n_joints} joints but the influences were built "
+                             f"for {infl.n_joints}")
+    else:
+        infl = Influences(joints, weights, n_joints, _copy=False)
+    if infl.n_vertices != v.shape[0]:
+        raise ValueError(f"weights: {infl.n_vertices} rows but vertices has {v.shape[0]}")
     n = None
     if normals is not None:
         n = as_float_array(normals, "normals", trailing=(3,))
         if n.shape != v.shape:
             raise ValueError(f"normals: shape {n.shape} does not match vertices {v.shape}")
-    return v, j, w, p, n
+    return v, infl, n
+
+
+def _palette(palette_):
+    p = as_float_array(palette_, "palette", trailing=(4, 4))
+    if p.ndim != 3:
+        raise ValueError(f"palette: expected shape (J, 4, 4), got {p.shape}")
+    return p
 
 
 def _apply_affine(m, v):
@@ -399,13 +541,13 @@ def rigid(vertices, joints, weights, palette, normals=None):
     -------
     ndarray (V, 3), or the pair (vertices, normals) when normals are given.
     """
-    if weights is None:
+    if weights is None and not isinstance(joints, Influences):
         j1 = np.asarray(joints)
         weights = np.ones(j1.shape[:1] + (1,))
         joints = j1.reshape(-1, 1)
-    v, j, w, p, n = _inputs(vertices, joints, weights, palette, normals)
-    pick = j[np.arange(len(j)), _strongest(w)]
-    m = p[pick, :3, :]
+    p = _palette(palette)
+    v, infl, n = _inputs(vertices, joints, weights, p.shape[0], normals)
+    m = p[infl.pivots, :3, :]
     vo = _apply_affine(m, v)
     return _result(vo, None if n is None else _normal_transform(m, n))
 
@@ -416,34 +558,26 @@ def lbs_matrices(joints, weights, palette) -> np.ndarray:
     This is the matrix LBS applies to each vertex; its 3×3 block is in general
     *not* a rotation (the source of the candy wrapper).
     """
-    j, w = validate_weights(joints, weights, np.shape(palette)[0])
-    j = np.where(w != 0.0, j, 0)
-    p = as_float_array(palette, "palette", trailing=(4, 4))
-    return _blend_matrices(j, w, p[:, :3, :])
+    p = _palette(palette)
+    infl = joints if isinstance(joints, Influences) else Influences(
+        joints, weights, p.shape[0], _copy=False)
+    if infl.n_joints != p.shape[0]:
+        raise ValueError(f"palette: has {p.shape[0]} joints but the influences were built "
+                         f"for {infl.n_joints}")
+    return _blend_matrices(infl, p[:, :3, :])
 
 
 def _weighted_rows(j, w, table):
-    """``out[v] = Σ_k w[v, k] table[j[v, k]]`` for a small per-joint table ``(J, C)``.
-
-    This is the product of the sparse ``(V, J)`` weight matrix with the table;
-    with scipy it runs as one CSR product, otherwise as a loop over the K
-    influence columns (vectorised over vertices).
-    """
-    table = np.ascontiguousarray(table, dtype=np.float64)
-    nv, kk = j.shape
-    if _sparse is not None:
-        wm = _sparse.csr_matrix((w.ravel(), j.ravel(), np.arange(0, nv * kk + 1, kk)),
-                                shape=(nv, table.shape[0]))
-        return np.asarray(wm @ table)
+    """``out[v] = Σ_k w[v, k] table[j[v, k]]`` without scipy: a loop over the K columns."""
     out = w[:, 0, None] * table[j[:, 0]]
-    for k in range(1, kk):
+    for k in range(1, j.shape[1]):
         out += w[:, k, None] * table[j[:, k]]
     return out
 
 
-def _blend_matrices(j, w, p34):
+def _blend_matrices(infl, p34):
     """Per-vertex blended 3×4 matrices ``Σ_k w_k p34[j_k]``, shape ``(V, 3, 4)``."""
-    return _weighted_rows(j, w, np.reshape(p34, (-1, 12))).reshape(-1, 3, 4)
+    return infl.blend(np.reshape(p34, (-1, 12))).reshape(-1, 3, 4)
 
 
 def lbs(vertices, joints, weights, palette, normals=None):
@@ -466,8 +600,9 @@ def lbs(vertices, joints, weights, palette, normals=None):
     -------
     ndarray (V, 3), or the pair (vertices, normals) when normals are given.
     """
-    v, j, w, p, n = _inputs(vertices, joints, weights, palette, normals)
-    m = _blend_matrices(j, w, p[:, :3, :])
+    p = _palette(palette)
+    v, infl, n = _inputs(vertices, joints, weights, p.shape[0], normals)
+    m = _blend_matrices(infl, p[:, :3, :])
     vo = _apply_affine(m, v)
     return _result(vo, None if n is None else _normal_transform(m, n))
 
@@ -495,32 +630,15 @@ def _split_rigid(p):
     return r, t, s
 
 
-def _prephase(v, n, j, w, stretch):
+def _prephase(v, n, infl, stretch):
     """First phase of two-phase skinning: blend the stretches in bind space."""
     if stretch is None:
         return v, n
     s34 = np.concatenate([stretch, np.zeros(stretch.shape[:-1] + (1,))], axis=-1)
-    m = _blend_matrices(j, w, s34)
+    m = _blend_matrices(infl, s34)
     vs = _apply_affine(m, v)
     ns = None if n is None else _normal_transform(m, n)
     return vs, ns
-
-
-def _hemisphere_signs(qtab, j, w, shortest):
-    """±1 per influence so every quaternion lies in the pivot's hemisphere.
-
-    ``qtab`` holds the joints' quaternions ``(J, 4)``. The pivot is the vertex's
-    largest-weight influence, so the result does not depend on the sign of any
-    joint's quaternion. The signs come from the ``J × J`` table of pairwise dot
-    products, gathered per vertex; ``None`` (no flips) when every pair of joints
-    already shares a hemisphere or ``shortest`` is off.
-    """
-    dots = qtab @ qtab.T
-    if not shortest or np.all(dots >= 0.0):
-        return None                       # nothing to flip (the common case)
-    table = np.where(dots < 0.0, -1.0, 1.0).ravel()
-    piv = j[np.arange(len(j)), _strongest(w)]                            # (V,)
-    return table[j * len(qtab) + piv[:, None]]
 
 
 def _rotate_by_unit(r, x):
@@ -562,71 +680,91 @@ def dqs(vertices, joints, weights, palette, normals=None, *, shortest: bool = Tr
         from animlib import dualquat
 
         dqp = dualquat.normalize(as_float_array(pal, "palette", trailing=(8,)))
-        eye = np.tile(np.eye(4), (len(dqp), 1, 1))            # only for validation
-        v, j, w, _, n = _inputs(vertices, joints, weights, eye, normals)
+        v, infl, n = _inputs(vertices, joints, weights, len(dqp), normals)
         qr, qd = dqp[:, :4], dqp[:, 4:]
     else:
-        v, j, w, p, n = _inputs(vertices, joints, weights, palette, normals)
+        p = _palette(pal)
+        v, infl, n = _inputs(vertices, joints, weights, p.shape[0], normals)
         rmat, t, stretch = _split_rigid(p)
-        v, n = _prephase(v, n, j, w, stretch)
+        v, n = _prephase(v, n, infl, stretch)
         qr = quat.from_matrix(rmat)                                  # (J, 4)
         qd = 0.5 * quat.mul(np.concatenate([np.zeros((len(t), 1)), t], axis=1), qr)
-    signs = _hemisphere_signs(qr, j, w, shortest)
-    ws = w if signs is None else w * signs
-    b = _weighted_rows(j, ws, np.concatenate([qr, qd], axis=1))  # (V, 8)
-    n2 = _colsum(b[:, :4] * b[:, :4])                           # |real part|²
-    if np.any(n2 < 1e-24):
-        bad = int(np.flatnonzero(n2 < 1e-24)[0])
-        raise ValueError(f"weights: the dual-quaternion blend of vertex {bad} vanishes "
-                         "(opposite influences with shortest=False)")
-    s2 = 2.0 / n2
-    vo = _dq_move(b, s2, v, translate=True)
+    table = np.concatenate([qr, qd], axis=1)                          # (J, 8)
+    b = infl.blend_aligned(qr, table) if shortest else infl.blend(table)   # (V, 8)
+    vo = _dq_move(b, v, translate=True, what="dual-quaternion")
     if n is None:
         return vo
-    return vo, _dq_move(b, s2, n, translate=False)
+    return vo, _dq_move(b, n, translate=False, what="dual-quaternion")
 
 
-def _dq_move(b, s2, x, translate):
+#: Vertices per block in :func:`_dq_move`: the block's temporaries stay in the L2 cache.
+_BLOCK = 8192
+
+
+def _dq_move(b, x, translate, what="dual-quaternion"):
     """Move points ``x`` (V, 3) by the blended, *unnormalised* dual quaternions ``b`` (V, 8).
 
     ``x' = x + s2 [c0×(c0×x + a0 x) + (a0 ce − ae c0 + c0×ce)]`` with
     ``s2 = 2 / |b0|²`` (Kavan et al. 2008, Alg. 1, with the normalisation folded
-    in: every term is quadratic in ``(b0, be)``). Written on contiguous
-    per-component rows (structure of arrays), which is several times faster
-    than on the strided columns of ``(V, 3)`` arrays.
+    in: every term is quadratic in ``(b0, be)``). With ``translate=False`` only
+    the real part ``b[:, :4]`` is used (a rotation by the normalised quaternion).
+
+    Written on contiguous per-component rows (structure of arrays), in blocks of
+    :data:`_BLOCK` vertices with in-place arithmetic on one scratch block, so the
+    temporaries stay in cache (a loop over ~V/8192 blocks, each vectorised).
+
+    Raises
+    ------
+    ValueError
+        If the real part of a vertex's blend vanishes (naming the vertex).
     """
-    parts = np.ascontiguousarray(b[:, :8 if translate else 4].T)
-    w, cx, cy, cz = parts[:4]
-    vx, vy, vz = np.ascontiguousarray(x.T)
+    nv = len(x)
+    out = np.empty((nv, 3))
     mul = np.multiply
-    # in-place arithmetic on one scratch block: no fresh (page-faulting) temporaries
-    tx, ty, tz, ox, oy, oz, tmp = np.empty((7, len(w)))
-    # t = c0 × x + a0 x, one component row at a time
-    for t, (p1, q1, p2, q2), xk in ((tx, (cy, vz, cz, vy), vx), (ty, (cz, vx, cx, vz), vy),
-                                    (tz, (cx, vy, cy, vx), vz)):
-        mul(p1, q1, out=t)
-        t -= mul(p2, q2, out=tmp)
-        t += mul(w, xk, out=tmp)
-    # o = c0 × t
-    for o, (p1, q1, p2, q2) in ((ox, (cy, tz, cz, ty)), (oy, (cz, tx, cx, tz)),
-                                (oz, (cx, ty, cy, tx))):
-        mul(p1, q1, out=o)
-        o -= mul(p2, q2, out=tmp)
-    if translate:
-        # + a0 ce − ae c0 + c0 × ce
-        e0, ex, ey, ez = parts[4:]
-        for o, ec, c, (p1, q1, p2, q2) in ((ox, ex, cx, (cy, ez, cz, ey)),
-                                           (oy, ey, cy, (cz, ex, cx, ez)),
-                                           (oz, ez, cz, (cx, ey, cy, ex))):
-            o += mul(w, ec, out=tmp)
-            o -= mul(e0, c, out=tmp)
-            o += mul(p1, q1, out=tmp)
+    cols = 8 if translate else 4
+    size = max(1, min(_BLOCK, nv))
+    scratch = np.empty((8, size))
+    for s0 in range(0, nv, size):
+        s1 = min(s0 + size, nv)
+        parts = b[s0:s1, :cols].T.copy()
+        w, cx, cy, cz = parts[:4]
+        vx, vy, vz = x[s0:s1].T.copy()
+        tx, ty, tz, ox, oy, oz, tmp, s2 = scratch[:, :s1 - s0]
+        mul(w, w, out=s2)                               # |b0|², then 2 / |b0|²
+        s2 += mul(cx, cx, out=tmp)
+        s2 += mul(cy, cy, out=tmp)
+        s2 += mul(cz, cz, out=tmp)
+        if s2.min() < 1e-24:
+            bad = s0 + int(np.flatnonzero(s2 < 1e-24)[0])
+            raise ValueError(f"weights: the {what} blend of vertex {bad} vanishes "
+                             "(opposite influences with shortest=False)")
+        np.divide(2.0, s2, out=s2)
+        # t = c0 × x + a0 x, one component row at a time
+        for t, (p1, q1, p2, q2), xk in ((tx, (cy, vz, cz, vy), vx), (ty, (cz, vx, cx, vz), vy),
+                                        (tz, (cx, vy, cy, vx), vz)):
+            mul(p1, q1, out=t)
+            t -= mul(p2, q2, out=tmp)
+            t += mul(w, xk, out=tmp)
+        # o = c0 × t
+        for o, (p1, q1, p2, q2) in ((ox, (cy, tz, cz, ty)), (oy, (cz, tx, cx, tz)),
+                                    (oz, (cx, ty, cy, tx))):
+            mul(p1, q1, out=o)
             o -= mul(p2, q2, out=tmp)
-    out = np.empty_like(x)
-    for k, (o, v) in enumerate(((ox, vx), (oy, vy), (oz, vz))):
-        o *= s2
-        o += v
-        out[:, k] = o
+        if translate:
+            # + a0 ce − ae c0 + c0 × ce
+            e0, ex, ey, ez = parts[4:]
+            for o, ec, c, (p1, q1, p2, q2) in ((ox, ex, cx, (cy, ez, cz, ey)),
+                                               (oy, ey, cy, (cz, ex, cx, ez)),
+                                               (oz, ez, cz, (cx, ey, cy, ex))):
+                o += mul(w, ec, out=tmp)
+                o -= mul(e0, c, out=tmp)
+                o += mul(p1, q1, out=tmp)
+                o -= mul(p2, q2, out=tmp)
+        block = out[s0:s1]
+        for k, (o, v) in enumerate(((ox, vx), (oy, vy), (oz, vz))):
+            o *= s2
+            o += v
+            block[:, k] = o
     return out
 
 
@@ -679,11 +817,12 @@ def log_matrix(vertices, joints, weights, palette, normals=None):
     Parameters and returns as :func:`lbs`; normals are rotated by the blended
     rotation.
     """
-    v, j, w, p, n = _inputs(vertices, joints, weights, palette, normals)
+    p = _palette(palette)
+    v, infl, n = _inputs(vertices, joints, weights, p.shape[0], normals)
     rmat, t, stretch = _split_rigid(p)
-    v, n = _prephase(v, n, j, w, stretch)
+    v, n = _prephase(v, n, infl, stretch)
     omega, u = _se3_log(rmat, t)
-    ou = _weighted_rows(j, w, np.concatenate([omega, u], axis=1))
+    ou = infl.blend(np.concatenate([omega, u], axis=1))
     om, uu = ou[:, :3], ou[:, 3:]
     theta = np.linalg.norm(om, axis=1)
     a, b, c = _coeffs(theta)
@@ -713,9 +852,11 @@ def spherical(vertices, joints, weights, palette, normals=None, *, shortest: boo
 
     Parameters and returns as :func:`lbs`; normals are rotated by ``R_b``.
     """
-    v, j, w, p, n = _inputs(vertices, joints, weights, palette, normals)
+    p = _palette(palette)
+    v, infl, n = _inputs(vertices, joints, weights, p.shape[0], normals)
     rmat, t, stretch = _split_rigid(p)
-    v, n = _prephase(v, n, j, w, stretch)
+    v, n = _prephase(v, n, infl, stretch)
+    j, w = infl.joints, infl.weights
     used = np.sort(np.where(w > 0.0, j, -1), axis=1)
     # one integer key per influence set, so np.unique runs on a flat array
     base = p.shape[0] + 1
@@ -740,19 +881,14 @@ def spherical(vertices, joints, weights, palette, normals=None, *, shortest: boo
         centres = np.zeros((len(sets), 3))
     rc = centres[inverse]                                              # (V, 3)
     qtab = quat.from_matrix(rmat)                                      # (J, 4)
-    signs = _hemisphere_signs(qtab, j, w, shortest)
-    qb = _weighted_rows(j, w if signs is None else w * signs, qtab)
-    n2 = _colsum(qb * qb)
-    if np.any(n2 < 1e-24):
-        bad = int(np.flatnonzero(n2 < 1e-24)[0])
-        raise ValueError(f"weights: the quaternion blend of vertex {bad} vanishes "
-                         "(opposite influences with shortest=False)")
-    s2 = 2.0 / n2                     # rotation by the normalised blend, folded in
+    qb = infl.blend_aligned(qtab, qtab) if shortest else infl.blend(qtab)
     # the centre moves by the linear blend of the joints' transforms
-    moved_c = _apply_affine(_blend_matrices(j, w, p[:, :3, :] if stretch is None else
+    moved_c = _apply_affine(_blend_matrices(infl, p[:, :3, :] if stretch is None else
                                             np.concatenate([rmat, t[:, :, None]], axis=2)), rc)
-    vo = _dq_move(qb, s2, v - rc, translate=False) + moved_c
-    return _result(vo, None if n is None else _dq_move(qb, s2, n, translate=False))
+    # rotation by the normalised blend (the normalisation folded into _dq_move)
+    vo = _dq_move(qb, v - rc, translate=False, what="quaternion") + moved_c
+    return _result(vo, None if n is None else _dq_move(qb, n, translate=False,
+                                                        what="quaternion"))
 
 
 #: The skinning methods by name, for :func:`skin` and the lessons.

@@ -8,8 +8,12 @@ Case: 100 000 vertices × 4 influences × 20 joints, a random rigid palette.
   libigl 2.5.1 wheel has ``dqs``, and it needs numpy < 2, so it runs in a separate
   interpreter: set ``ANIMLIB_IGL251_PYTHON`` (default ``/tmp/igl251/bin/python``;
   make it with ``python3 -m venv /tmp/igl251 && /tmp/igl251/bin/pip install
-  libigl==2.5.1 "numpy<2"``). Our DQS is timed again right after it, so the
-  ratio compares the two under the same machine load.
+  libigl==2.5.1 "numpy<2"``). Our DQS is timed in the same interpreter, in
+  alternating blocks, so the ratio compares the two under the same machine load:
+  once validated on every call (``dqs(vertices, joints, weights, palette)``) and
+  once with the weights validated up front (``dqs(vertices, Influences, None,
+  palette)``, what a per-frame loop does -- libigl validates nothing). Both also
+  pinned to one core, since libigl's ``dqs`` is multi-threaded.
 - Twist slider: one update of a 20 000-vertex candy cylinder, skinned (DQS and
   LBS) and rendered off-screen with pyvista (EGL), screenshot included.
 
@@ -61,7 +65,7 @@ def case(seed=0):
 
 
 IGL251_SCRIPT = r"""
-import sys, json, time
+import sys, json, os, time
 sys.path.insert(0, sys.argv[4])                       # the repository, for animlib
 import numpy as np
 import igl
@@ -69,35 +73,31 @@ from animlib import skinning as sk
 d = np.load(sys.argv[1])
 v, w, q, t = d["v"], d["w"], d["q_xyzw"], d["t"]
 joints, weights, pal = d["joints"], d["weights"], d["palette"]
-u = igl.dqs(v, w, q, t)
-ours = sk.dqs(v, joints, weights, pal)
-t_igl, t_ours = [], []
-for _ in range(3):                                    # blocks in turn: same machine load
-    for _ in range(int(sys.argv[3]) // 3):
-        t0 = time.perf_counter()
-        igl.dqs(v, w, q, t)
-        t_igl.append(time.perf_counter() - t0)
-    for _ in range(int(sys.argv[3]) // 3):
-        t0 = time.perf_counter()
-        sk.dqs(v, joints, weights, pal)
-        t_ours.append(time.perf_counter() - t0)
-res = {"igl": min(t_igl), "ours": min(t_ours), "numpy": np.__version__,
-       "diff": float(np.abs(u - ours).max())}
+infl = sk.Influences(joints, weights, len(pal))        # validated once, outside the timing
+fns = {"igl": lambda: igl.dqs(v, w, q, t),
+       "ours": lambda: sk.dqs(v, joints, weights, pal),
+       "ours_infl": lambda: sk.dqs(v, infl, None, pal)}
+u = fns["igl"]()
+ours = fns["ours"]()
+assert np.array_equal(ours, fns["ours_infl"]())
+n = max(1, int(sys.argv[3]) // 3)
+
+def best(suffix=""):
+    times = {k: [] for k in fns}
+    for _ in range(3):                                # blocks in turn: same machine load
+        for k, f in fns.items():
+            for _ in range(n):
+                t0 = time.perf_counter()
+                f()
+                times[k].append(time.perf_counter() - t0)
+    return {k + suffix: min(ts) for k, ts in times.items()}
+
+res = best()
+res.update(numpy=np.__version__, diff=float(np.abs(u - ours).max()))
 # libigl's dqs runs on all cores (igl::parallel_for), numpy on one: time both on one core too
-import os
 if hasattr(os, "sched_setaffinity") and len(os.sched_getaffinity(0)) > 1:
     os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-    t1, t2 = [], []
-    for _ in range(3):
-        for _ in range(int(sys.argv[3]) // 3):
-            t0 = time.perf_counter()
-            igl.dqs(v, w, q, t)
-            t1.append(time.perf_counter() - t0)
-        for _ in range(int(sys.argv[3]) // 3):
-            t0 = time.perf_counter()
-            sk.dqs(v, joints, weights, pal)
-            t2.append(time.perf_counter() - t0)
-    res["igl_1core"], res["ours_1core"] = min(t1), min(t2)
+    res.update(best("_1core"))
 np.save(sys.argv[2], u)
 print(json.dumps(res))
 """
@@ -193,12 +193,20 @@ def main():
     verts, joints, w, pal, q, t = case()
     print(f"skinning benchmark: {V} vertices x {K} influences x {J} joints, min of {REPEAT}")
 
-    t_lbs, t_dqs, t_log, t_sph = interleaved(
+    infl = sk.Influences(joints, w, J)         # validated once, as a per-frame loop would
+    flipped = pal.copy()                      # joints more than 180° apart: alignment flips
+    flipped[:, :3, :3] = quat.to_matrix(quat.random(J, np.random.default_rng(1)))
+    t_lbs, t_dqs, t_log, t_sph, t_lbs_i, t_dqs_i, t_dqs_f = interleaved(
         [lambda m=m: sk.METHODS[m](verts, joints, w, pal)
-         for m in ("lbs", "dqs", "log_matrix", "spherical")])
+         for m in ("lbs", "dqs", "log_matrix", "spherical")]
+        + [lambda: sk.lbs(verts, infl, None, pal), lambda: sk.dqs(verts, infl, None, pal),
+           lambda: sk.dqs(verts, infl, None, flipped)])
     print(f"  animlib lbs        {t_lbs * 1e3:8.2f} ms")
     print(f"  animlib dqs        {t_dqs * 1e3:8.2f} ms   ({t_dqs / t_lbs:.2f}x our lbs; "
           "target <= 2.5x)")
+    print(f"  with Influences (weights validated once): lbs {t_lbs_i * 1e3:.2f} ms, dqs "
+          f"{t_dqs_i * 1e3:.2f} ms ({t_dqs_i / t_lbs_i:.2f}x); dqs with hemisphere flips "
+          f"{t_dqs_f * 1e3:.2f} ms")
     print(f"  animlib log_matrix {t_log * 1e3:8.2f} ms   ({t_log / t_lbs:.2f}x our lbs)")
     print(f"  animlib spherical  {t_sph * 1e3:8.2f} ms   ({t_sph / t_lbs:.2f}x our lbs)")
 
@@ -221,13 +229,18 @@ def main():
     else:
         info, u = res
         err = np.abs(u - sk.dqs(verts, joints, w, pal)).max()
-        print(f"  {label} {info['igl'] * 1e3:8.2f} ms, animlib dqs in the same process "
-              f"{info['ours'] * 1e3:.2f} ms (max |diff| {err:.1e}); "
-              f"animlib dqs / libigl dqs = {info['ours'] / info['igl']:.2f}  (target <= 2)")
-        if "igl_1core" in info:
-            print(f"    both pinned to one core: libigl {info['igl_1core'] * 1e3:.2f} ms, animlib "
-                  f"{info['ours_1core'] * 1e3:.2f} ms, ratio "
-                  f"{info['ours_1core'] / info['igl_1core']:.2f} (libigl's dqs is multi-threaded)")
+        print(f"  {label} {info['igl'] * 1e3:8.2f} ms (max |diff| to ours {err:.1e}); "
+              "animlib in the same process:")
+        for sfx in ("", "_1core"):
+            if "igl" + sfx not in info:
+                continue
+            if sfx:
+                print(f"    both pinned to one core (libigl's dqs is multi-threaded): libigl "
+                      f"{info['igl_1core'] * 1e3:.2f} ms")
+            for key, what in (("ours", "dqs(vertices, joints, weights, palette), validated"),
+                              ("ours_infl", "dqs(vertices, Influences, None, palette)")):
+                print(f"      animlib {what:52s} {info[key + sfx] * 1e3:6.2f} ms, "
+                      f"/ libigl = {info[key + sfx] / info['igl' + sfx]:.2f}  (target <= 2)")
 
     try:
         n, out = bench_slider()

@@ -87,8 +87,11 @@ def test_dqs_sign_invariance(seed):
     flips = np.where(rng.random(len(d)) < 0.5, -1.0, 1.0)
     flips[0], flips[1] = -1.0, 1.0
     np.testing.assert_allclose(sk.dqs(v, j, w, d * flips[:, None]), ref, atol=1e-10)
-    # the same flips without hemisphere alignment change the answer
-    assert not np.allclose(sk.dqs(v, j, w, d * flips[:, None], shortest=False), ref, atol=1e-6)
+    # without hemisphere alignment the answer depends on the signs: joints 0 and 1 changed
+    # their relative sign, so at most one of the two sign choices can give the aligned result
+    plain = sk.dqs(v, j, w, d, shortest=False)
+    flipped = sk.dqs(v, j, w, d * flips[:, None], shortest=False)
+    assert not (np.allclose(plain, ref, atol=1e-6) and np.allclose(flipped, ref, atol=1e-6))
 
 
 @pytest.mark.parametrize("method", ROTATION_METHODS)
@@ -367,3 +370,72 @@ def test_views_render_and_slider_changes_the_picture():
     assert "lbs: 0.00" in sv.label.value and "dqs: 0.50" in sv.label.value
     img = screenshot(view.weights_view(mesh, 1))
     assert img.ndim == 3 and img.std() > 5
+
+
+# ---------------------------------------------------------------- Influences
+
+
+@pytest.mark.parametrize("method", ALL_METHODS)
+def test_influences_give_the_same_result_bit_for_bit(method):
+    rng = np.random.default_rng(21)
+    v, j, w, pal = _random_case(rng, v=300, j=6, k=3)          # angles up to π: flips
+    j[5, 2], w[5] = -1, [0.6, 0.4, 0.0]                          # an unused, invalid index
+    nrm = rng.normal(size=v.shape)
+    infl = sk.Influences(j, w, len(pal))
+    ref = method(v, j, w, pal, nrm)
+    got = method(v, infl, None, pal, nrm)
+    for a, b in zip(ref, got, strict=True):
+        assert np.array_equal(a, b)
+    j[:] = 0                                                    # the cache holds a copy
+    assert np.array_equal(method(v, infl, None, pal, nrm)[0], got[0])
+    assert not infl.joints.flags.writeable and not infl.weights.flags.writeable
+
+
+def test_dqs_with_influences_matches_a_per_vertex_reference():
+    rng = np.random.default_rng(22)
+    v, j, w, pal = _random_case(rng, v=60, j=5, k=3)
+    d = dq.from_matrix(pal)
+    d[1] *= -1.0                                                # a joint's other sign
+    infl = sk.Influences(j, w, 5)
+    got = sk.dqs(v, infl, None, d)
+    for i in range(len(v)):                                     # slow, obvious reference
+        piv = d[j[i, np.argmax(w[i])], :4]
+        s = np.where(d[j[i], :4] @ piv < 0.0, -1.0, 1.0)
+        b = (w[i, :, None] * s[:, None] * d[j[i]]).sum(axis=0)
+        b /= np.linalg.norm(b[:4])
+        np.testing.assert_allclose(got[i], dq.transform_point(b, v[i]), atol=1e-12)
+
+
+def test_influences_bad_input():
+    j = np.array([[0, 1], [1, 2]])
+    with pytest.raises(ValueError, match="weights: vertex 1 weights sum to"):
+        sk.Influences(j, [[0.5, 0.5], [0.5, 0.4]], 3)
+    with pytest.raises(ValueError, match="joints: vertex 1 influence 1 refers to joint 2"):
+        sk.Influences(j, np.full((2, 2), 0.5), 2)
+    with pytest.raises(ValueError, match="n_joints: must be a positive integer"):
+        sk.Influences(j, np.full((2, 2), 0.5), 0)
+    infl = sk.Influences(j, np.full((2, 2), 0.5), 3)
+    pal = np.tile(np.eye(4), (3, 1, 1))
+    with pytest.raises(ValueError, match="weights: must be None when joints is an Influences"):
+        sk.dqs(np.zeros((2, 3)), infl, np.full((2, 2), 0.5), pal)
+    with pytest.raises(ValueError, match="palette: has 4 joints but the influences were built "
+                                         "for 3"):
+        sk.lbs(np.zeros((2, 3)), infl, None, np.tile(np.eye(4), (4, 1, 1)))
+    with pytest.raises(ValueError, match="weights: 2 rows but vertices has 5"):
+        sk.lbs(np.zeros((5, 3)), infl, None, pal)
+
+
+def test_dqs_vanishing_blend_names_the_vertex_in_a_later_block(monkeypatch):
+    monkeypatch.setattr(sk, "_BLOCK", 4)                        # several blocks
+    q = quat.from_axis_angle([0.0, 0.0, 1.0], np.pi / 2)
+    d = np.stack([dq.from_rotation_translation(q, np.zeros(3)),
+                  -dq.from_rotation_translation(q, np.zeros(3))])
+    j = np.zeros((10, 2), np.int64)
+    j[:, 1] = 1
+    w = np.tile([1.0, 0.0], (10, 1))
+    w[6] = [0.5, 0.5]
+    v = np.random.default_rng(3).normal(size=(10, 3))
+    with pytest.raises(ValueError, match="blend of vertex 6 vanishes"):
+        sk.dqs(v, j, w, d, shortest=False)
+    got = sk.dqs(v, j, w, d)                                    # aligned: a rotation
+    np.testing.assert_allclose(got, quat.rotate(q, v), atol=1e-12)

@@ -4,7 +4,7 @@ JupyterLab is served on 127.0.0.1 (a free port, a random token) from a temporary
 of ``notebooks/`` (so autosave never writes outputs into the repository), and Debian's
 ``/usr/bin/chromium`` is driven headless by the ``playwright`` package (never
 ``playwright install``). For every lesson whose code makes a slider (``interact``,
-``*Slider``, ``widgets.``, an ``animlib.view`` ``*_explorer(``): open
+``*Slider``, ``widgets.``, an ``animlib.view`` ``*_explorer(`` or ``*_player(``): open
 ``/lab/tree/<nb>?reset``, *Run -> Run All Cells*, wait until the kernel is idle, check
 that no cell raised, then for each slider (up to ``MAX_SLIDERS`` per lesson) press arrow
 keys on its handle and compare screenshots of its cell's output (sliders masked): the
@@ -16,13 +16,8 @@ redraws its figure is seen as changed, a slider whose figure ignores it is not.
 """
 from __future__ import annotations
 
-import os
 import re
-import secrets
 import shutil
-import socket
-import subprocess
-import sys
 import time
 import urllib.request
 from pathlib import Path
@@ -32,19 +27,17 @@ import numpy as np
 import pytest
 
 from animlib.site import kernel_env
+from jupyterlab_harness import chromium, jupyterlab, require_browser
 
 pytestmark = pytest.mark.browser
 
 REPO = Path(__file__).resolve().parents[1]
 NOTEBOOKS = REPO / "notebooks"
 ARTIFACTS = REPO / "tests" / "artifacts" / "browser"
-CHROMIUM = Path("/usr/bin/chromium")
 # interact, FloatSlider..., ipywidgets used directly, or animlib.view's slider explorers
-SLIDER_CODE = re.compile(r"\binteract(?:ive)?\b|\w*Slider\w*\b|\bwidgets\.|_explorer\(")
+SLIDER_CODE = re.compile(r"\binteract(?:ive)?\b|\w*Slider\w*\b|\bwidgets\.|_(?:explorer|player)\(")
 MAX_SLIDERS = 2  # per lesson: each costs a few seconds of kernel rendering
 CHANGED_FRACTION = 0.002  # of the output area's pixels
-LAUNCH_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-               "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 
 
 def lessons_with_sliders(folder: Path) -> list[Path]:
@@ -100,19 +93,10 @@ def test_noise_is_told_from_a_figure():
 # --------------------------------------------------------------------------- the harness
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture(scope="module")
 def lab(tmp_path_factory):
     """JupyterLab serving a copy of the lessons plus the demo; yields (base_url, token, root)."""
-    if not CHROMIUM.exists():
-        pytest.skip(f"real-browser check needs Debian's chromium at {CHROMIUM} "
-                    "(apt-get install chromium)")
-    pytest.importorskip("playwright.sync_api", reason="the playwright pip package is missing")
+    require_browser()
     tmp = tmp_path_factory.mktemp("lab")
     root = tmp / "notebooks"
     if NOTEBOOKS.is_dir():
@@ -120,45 +104,8 @@ def lab(tmp_path_factory):
     else:
         root.mkdir()
     _write_demo(root)
-    port, token = _free_port(), secrets.token_hex(16)
-    env = kernel_env()
-    for var, sub in [("JUPYTER_CONFIG_DIR", "config"), ("JUPYTER_RUNTIME_DIR", "runtime"),
-                     ("JUPYTERLAB_SETTINGS_DIR", "settings"),
-                     ("JUPYTERLAB_WORKSPACES_DIR", "workspaces")]:
-        env[var] = str(tmp / sub)
-    # no "Would you like to get notified about Jupyter news?" toast over the outputs
-    notes = tmp / "settings" / "@jupyterlab" / "apputils-extension"
-    notes.mkdir(parents=True)
-    (notes / "notification.jupyterlab-settings").write_text(
-        '{"fetchNews": "false", "checkForUpdates": false}')
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
-    log = open(tmp / "jupyterlab.log", "w")  # noqa: SIM115 (closed below)
-    server = subprocess.Popen(
-        [sys.executable, "-m", "jupyter", "lab", "--allow-root", "--no-browser",
-         "--ServerApp.ip=127.0.0.1", f"--ServerApp.port={port}",
-         f"--IdentityProvider.token={token}", f"--ServerApp.root_dir={root}",
-         "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate"],
-        env=env, stdout=log, stderr=subprocess.STDOUT, cwd=root)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                urllib.request.urlopen(f"{base}/api/status?token={token}", timeout=2)
-                break
-            except OSError:
-                if server.poll() is not None or time.monotonic() > deadline:
-                    pytest.fail("JupyterLab did not start: "
-                                + (tmp / "jupyterlab.log").read_text()[-2000:])
-                time.sleep(0.3)
+    with jupyterlab(root, tmp, kernel_env()) as (base, token):
         yield base, token, root
-    finally:
-        server.terminate()
-        try:
-            server.wait(15)
-        except subprocess.TimeoutExpired:
-            server.kill()
-        log.close()
 
 
 @pytest.fixture(scope="module")
@@ -166,9 +113,7 @@ def browser(lab, tmp_path_factory):
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        context = p.chromium.launch_persistent_context(
-            str(tmp_path_factory.mktemp("chromium-profile")), executable_path=str(CHROMIUM),
-            headless=True, args=LAUNCH_ARGS, viewport={"width": 1280, "height": 1000})
+        context = chromium(p, tmp_path_factory.mktemp("chromium-profile"))
         try:
             yield context
         finally:

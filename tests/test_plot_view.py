@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import io
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -340,6 +341,8 @@ def test_angle_vs_t_degrees_and_speed():
 # view: the interactive trame backend in a live JupyterLab (real browser)
 # --------------------------------------------------------------------------
 
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
 TRAME_DEMO = [
     "from animlib import view\nprint('backend:', view.backend())",
     "ex = view.rotation_explorer()\nprint('explorer:', ex.backend)\nex",
@@ -357,21 +360,13 @@ def test_trame_view_turns_with_the_mouse_and_follows_the_slider(tmp_path):
     """A person in JupyterLab (no headless flags) gets trame: drag turns it, a slider moves it."""
     import os
     import re
-    import secrets
-    import socket
-    import subprocess
-    import sys
-    import time
-    import urllib.request
-    from pathlib import Path
 
     import nbformat
+    from jupyterlab_harness import chromium, jupyterlab, require_browser
 
-    chromium = Path("/usr/bin/chromium")
-    if not chromium.exists():
-        pytest.skip("needs Debian's chromium at /usr/bin/chromium")
+    require_browser()
     pytest.importorskip("trame_vtk")
-    sync_api = pytest.importorskip("playwright.sync_api")
+    from playwright import sync_api
 
     root = tmp_path / "nb"
     root.mkdir()
@@ -380,103 +375,65 @@ def test_trame_view_turns_with_the_mouse_and_follows_the_slider(tmp_path):
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
                                  "language": "python"}
     nbformat.write(nb, root / "trame_demo.ipynb")
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    token = secrets.token_hex(16)
     # the environment of a person's JupyterLab: none of the headless flags
     env = {k: v for k, v in os.environ.items()
            if k not in ("PYVISTA_OFF_SCREEN", "CI", "ANIMLIB_HEADLESS", "ANIMLIB_VIEW_BACKEND",
                         "PYVISTA_JUPYTER_BACKEND", "MPLBACKEND")}
-    repo = Path(__file__).resolve().parents[1]
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(repo), env.get("PYTHONPATH")]))
-    for var, sub in [("JUPYTER_CONFIG_DIR", "config"), ("JUPYTER_RUNTIME_DIR", "runtime"),
-                     ("JUPYTERLAB_SETTINGS_DIR", "settings"),
-                     ("JUPYTERLAB_WORKSPACES_DIR", "workspaces")]:
-        env[var] = str(tmp_path / sub)
     log_path = tmp_path / "jupyterlab.log"
-    with open(log_path, "w") as log:
-        server = subprocess.Popen(
-            [sys.executable, "-m", "jupyter", "lab", "--allow-root", "--no-browser",
-             "--ServerApp.ip=127.0.0.1", f"--ServerApp.port={port}",
-             f"--IdentityProvider.token={token}", f"--ServerApp.root_dir={root}"],
-            env=env, stdout=log, stderr=subprocess.STDOUT, cwd=root)
-        base = f"http://127.0.0.1:{port}"
+    with jupyterlab(root, tmp_path, env) as (base, token), sync_api.sync_playwright() as p:
+        ctx = chromium(p, tmp_path / "profile")
         try:
-            deadline = time.monotonic() + 60
-            while True:
-                try:
-                    urllib.request.urlopen(f"{base}/api/status?token={token}", timeout=2)
-                    break
-                except OSError:
-                    if server.poll() is not None or time.monotonic() > deadline:
-                        pytest.fail("JupyterLab did not start: " + log_path.read_text()[-2000:])
-                    time.sleep(0.3)
-            with sync_api.sync_playwright() as p:
-                ctx = p.chromium.launch_persistent_context(
-                    str(tmp_path / "profile"), executable_path=str(chromium), headless=True,
-                    args=["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                          "--no-first-run", "--disable-background-networking",
-                          "--disable-component-update", "--disable-sync"],
-                    viewport={"width": 1280, "height": 1000})
-                try:
-                    page = ctx.new_page()
-                    page.goto(f"{base}/lab/tree/trame_demo.ipynb?reset&token={token}")
-                    page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=60_000)
-                    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']",
-                                           timeout=60_000)
-                    page.wait_for_timeout(1500)
-                    select = page.locator(".jp-Dialog button", has_text=re.compile(r"^Select$"))
-                    if select.count():          # JupyterLab asks for a kernel: take its proposal
-                        select.first.click()
-                        page.wait_for_timeout(1000)
-                    page.locator(".lm-MenuBar-itemLabel", has_text=re.compile(r"^Run$")).first \
-                        .click(timeout=20_000)
-                    page.locator(".lm-Menu-itemLabel", has_text=re.compile(r"^Run All Cells$")) \
-                        .first.click(timeout=20_000)
-                    try:
-                        page.wait_for_selector("text=explorer: trame", timeout=90_000)
-                    except Exception:
-                        shot = repo / "tests" / "artifacts" / "trame_view_failure.png"
-                        shot.parent.mkdir(parents=True, exist_ok=True)
-                        page.screenshot(path=str(shot))
-                        raise AssertionError(f"no trame explorer; page saved at {shot}; log: "
-                                             + log_path.read_text()[-1500:]) from None
-                    frame = page.locator(".jp-OutputArea-output iframe").first
-                    frame.wait_for(timeout=30_000)
-                    page.wait_for_timeout(4000)                   # first image streamed
-                    texts = " ".join(page.locator(".jp-OutputArea-output").all_inner_texts())
-                    assert "backend: trame" in texts
-                    assert "Traceback" not in texts, texts[:2000]
-                    frame.scroll_into_view_if_needed()
-                    shot0 = _png_array(frame.screenshot())
-                    assert shot0.std() > 5                         # the view is not blank
-                    box = frame.bounding_box()
-                    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] * 0.65
-                    page.mouse.move(cx, cy)
-                    page.mouse.down()
-                    for k in range(1, 11):
-                        page.mouse.move(cx + 12 * k, cy + 3 * k)
-                        page.wait_for_timeout(40)
-                    page.mouse.up()
-                    page.wait_for_timeout(2500)
-                    shot1 = _png_array(frame.screenshot())
-                    assert np.abs(shot1 - shot0).mean() > 1.0      # the mouse turned the view
-                    handle = page.locator(".widget-slider .noUi-handle").nth(3)   # the angle
-                    handle.focus()
-                    for _ in range(10):
-                        handle.press("ArrowRight")
-                        page.wait_for_timeout(80)
-                    page.wait_for_selector("text=q = (0.819", timeout=20_000)   # 60° -> 70°
-                    page.wait_for_timeout(2500)
-                    shot2 = _png_array(frame.screenshot())
-                    assert np.abs(shot2 - shot1).mean() > 0.5      # the slider moved the plane
-                finally:
-                    ctx.close()
-        finally:
-            server.terminate()
+            page = ctx.new_page()
+            page.goto(f"{base}/lab/tree/trame_demo.ipynb?reset&token={token}")
+            page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=60_000)
+            page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']",
+                                   timeout=60_000)
+            page.wait_for_timeout(1500)
+            select = page.locator(".jp-Dialog button", has_text=re.compile(r"^Select$"))
+            if select.count():          # JupyterLab asks for a kernel: take its proposal
+                select.first.click()
+                page.wait_for_timeout(1000)
+            page.locator(".lm-MenuBar-itemLabel", has_text=re.compile(r"^Run$")).first \
+                .click(timeout=20_000)
+            page.locator(".lm-Menu-itemLabel", has_text=re.compile(r"^Run All Cells$")) \
+                .first.click(timeout=20_000)
             try:
-                server.wait(15)
-            except subprocess.TimeoutExpired:
-                server.kill()
+                page.wait_for_selector("text=explorer: trame", timeout=90_000)
+            except Exception:
+                shot = REPO_ROOT / "tests" / "artifacts" / "trame_view_failure.png"
+                shot.parent.mkdir(parents=True, exist_ok=True)
+                page.screenshot(path=str(shot))
+                raise AssertionError(f"no trame explorer; page saved at {shot}; log: "
+                                     + log_path.read_text()[-1500:]) from None
+            frame = page.locator(".jp-OutputArea-output iframe").first
+            frame.wait_for(timeout=30_000)
+            page.wait_for_timeout(4000)                   # first image streamed
+            texts = " ".join(page.locator(".jp-OutputArea-output").all_inner_texts())
+            assert "backend: trame" in texts
+            assert "Traceback" not in texts, texts[:2000]
+            frame.scroll_into_view_if_needed()
+            shot0 = _png_array(frame.screenshot())
+            assert shot0.std() > 5                         # the view is not blank
+            box = frame.bounding_box()
+            cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] * 0.65
+            page.mouse.move(cx, cy)
+            page.mouse.down()
+            for k in range(1, 11):
+                page.mouse.move(cx + 12 * k, cy + 3 * k)
+                page.wait_for_timeout(40)
+            page.mouse.up()
+            page.wait_for_timeout(2500)
+            shot1 = _png_array(frame.screenshot())
+            assert np.abs(shot1 - shot0).mean() > 1.0      # the mouse turned the view
+            handle = page.locator(".widget-slider .noUi-handle").nth(3)   # the angle
+            handle.focus()
+            for _ in range(10):
+                handle.press("ArrowRight")
+                page.wait_for_timeout(80)
+            page.wait_for_selector("text=q = (0.819", timeout=20_000)   # 60° -> 70°
+            page.wait_for_timeout(2500)
+            shot2 = _png_array(frame.screenshot())
+            assert np.abs(shot2 - shot1).mean() > 0.5      # the slider moved the plane
+        finally:
+            ctx.close()
     assert "ERR|" not in log_path.read_text()                      # no VTK errors in the kernel

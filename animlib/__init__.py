@@ -1,7 +1,21 @@
 """animlib — small, correct, vectorised computer-animation maths for teaching.
 
-One module per topic of the lecture (see ``notebooks/00_index.ipynb``):
-``rotation`` and ``quaternion`` first; the later topics land module by module.
+One module per topic of the lecture (the lessons in ``notebooks/`` follow the same order):
+
+- ``rotation``, ``quaternion`` — rotation matrices, quaternions, LERP/NLERP/SLERP (lessons 01–02)
+- ``curves`` — Hermite, Catmull-Rom, Kochanek-Bartels, arc length, rotation curves (03–05)
+- ``skeleton``, ``clip``, ``mocap``, ``io.bvh``, ``dynamics`` — skeletons, forward kinematics,
+  keyframed clips, motion capture, forward dynamics (06–07)
+- ``blend``, ``compress`` — clip blending and channel compression (08–09)
+- ``ik`` — inverse kinematics (10)
+- ``skinning``, ``dualquat``, ``io.gltf`` — rigid, linear blend, dual quaternion and advanced
+  skinning; glTF characters (11–12)
+- ``models`` — procedural subjects; ``plot``, ``plot_curves``, ``view``, ``view_blend`` — the
+  lessons' figures and 3D views; ``check`` — the visual checker; ``student``, ``site`` — teacher tools
+
+The pipeline: ``Clip --sample--> Pose --blend--> Pose --ik--> Pose --forward_kinematics-->``
+model matrices ``--palette-->`` skinning ``-->`` vertices. Submodules are imported on demand
+(``from animlib import quaternion``), so ``import animlib`` stays cheap.
 
 Conventions used everywhere: quaternions are ``(w, x, y, z)`` (scalar first,
 Hamilton product); matrices act on column vectors (``v' = M v``); angles are in

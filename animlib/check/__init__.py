@@ -93,9 +93,14 @@ Each call of the student's function is limited to ``time_limit`` seconds
 (``checker(..., time_limit=)``, default 5 s; main thread on Unix), so an
 endless loop is reported as an error instead of hanging the lesson.
 
-Available checkers: :func:`available` lists them (quaternions: ``mul``,
-``conj``, ``from_axis_angle``, ``rotate``, ``to_matrix``, ``from_matrix``,
-``slerp``, ``nlerp``; rotation matrices: ``matrix_2d``, ``matrix_3d``).
+Available checkers: :func:`available` lists them. Quaternions (lessons 01–02):
+``mul``, ``conj``, ``from_axis_angle``, ``rotate``, ``to_matrix``, ``from_matrix``,
+``slerp``, ``nlerp``; rotation matrices: ``matrix_2d``, ``matrix_3d``; curves
+(03–05): ``hermite_basis``, ``kb_tangents``, ``equal_arc_length``; skeletons and
+clips (06–07): ``chain_fk``, ``forward_kinematics``, ``sample_linear``; blending
+and compression (08–09): ``lerp_pose``, ``difference_pose``, ``smallest_three``;
+inverse kinematics (10): ``two_bone_2d``, ``ccd_update``; skinning (11–12):
+``lbs``, ``dqs_blend``.
 """
 from __future__ import annotations
 

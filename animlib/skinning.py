@@ -229,7 +229,7 @@ def validate_weights(joints, weights, n_joints: int | None = None, *,
             f"weights: vertex {v} has a negative weight {w[v, k]:.6g} (influence {k}); "
             "weights must be convex"
         )
-    s = _colsum(w) if w.shape[1] else np.zeros(len(w))
+    s = w @ np.ones(w.shape[1])           # row sums (a BLAS matvec: fastest for (V, K))
     if s.size and np.abs(s - 1.0).max() > tol:
         v = int(np.flatnonzero(np.abs(s - 1.0) > tol)[0])
         raise ValueError(
@@ -252,9 +252,9 @@ def _out_of_range(j, n):
     """Whether any int64 index lies outside ``[0, n)``: one unsigned comparison pass.
 
     Seen as unsigned, a negative index is huge, so ``j ≥ n`` catches both ends
-    (one pass instead of a ``min`` and a ``max``).
+    (one ``max`` instead of a ``min`` and a ``max``).
     """
-    return bool(j.size) and bool((j.view(np.uint64) >= n).any())
+    return bool(j.size) and bool(j.view(np.uint64).max() >= n)
 
 
 def normalize_weights(weights) -> np.ndarray:
@@ -477,18 +477,6 @@ def _normal_transform(m, n):
     return _unit(out)
 
 
-def _colsum(a):
-    """Sum over the (short) last axis as a loop over its columns.
-
-    ``a.sum(axis=1)`` on ``(V, 4)`` runs an inner loop of length 4 per row and is
-    several times slower than adding the four columns.
-    """
-    out = a[:, 0].copy()
-    for k in range(1, a.shape[1]):
-        out += a[:, k]
-    return out
-
-
 def _strongest(w):
     """Column index of each row's largest weight (first on ties), by a column loop."""
     best = w[:, 0]
@@ -639,13 +627,6 @@ def _prephase(v, n, infl, stretch):
     vs = _apply_affine(m, v)
     ns = None if n is None else _normal_transform(m, n)
     return vs, ns
-
-
-def _rotate_by_unit(r, x):
-    """Rotate ``x`` (V,3) by unit quaternions ``r`` (V,4): ``x + 2c×(c×x + w x)``."""
-    w = r[:, 0:1]
-    c = r[:, 1:]
-    return x + 2.0 * _cross(c, _cross(c, x) + w * x)
 
 
 def dqs(vertices, joints, weights, palette, normals=None, *, shortest: bool = True):

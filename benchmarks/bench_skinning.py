@@ -217,9 +217,12 @@ def main():
         m = igl.lbs_matrix(verts, dense)
         tt = np.ascontiguousarray(pal[:, :3, :].transpose(0, 2, 1).reshape(J * 4, 3))
         err = np.abs(m @ tt - sk.lbs(verts, joints, w, pal)).max()
-        t_lbs2, t_igl = interleaved([lambda: sk.lbs(verts, joints, w, pal), lambda: m @ tt])
+        t_lbs2, t_lbs3, t_igl = interleaved([lambda: sk.lbs(verts, joints, w, pal),
+                                             lambda: sk.lbs(verts, infl, None, pal),
+                                             lambda: m @ tt])
         print(f"  libigl lbs_matrix product {t_igl * 1e3:8.2f} ms  (max |diff| {err:.1e}); "
-              f"animlib lbs / libigl = {t_lbs2 / t_igl:.2f}  (target <= 1.5; alternating blocks)")
+              f"animlib lbs / libigl = {t_lbs2 / t_igl:.2f}, with Influences "
+              f"{t_lbs3 / t_igl:.2f}  (target <= 1.5; alternating blocks)")
     except ImportError:
         print("  libigl lbs_matrix: not measured (pip install libigl)")
 

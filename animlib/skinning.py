@@ -4,7 +4,8 @@ The lecture's sections *Rigid skinning*, *Linear Blend Skinning* and *Pokročil�
 metody skinningu* (advanced skinning). Every method takes the same inputs:
 
 - ``vertices`` ``(V, 3)``: the mesh in its bind pose (model space);
-- ``joints`` ``(V, K)``: integer joint indices of each vertex's K influences;
+- ``joints`` ``(V, K)``: integer joint indices of each vertex's K influences (or an
+  :class:`Influences`, validated once, with ``weights=None``);
 - ``weights`` ``(V, K)``: their weights, convex (non-negative, summing to 1 within
   :data:`WEIGHT_TOLERANCE`); an influence with weight 0 is ignored;
 - ``palette`` ``(J, 4, 4)``: the skinning matrices ``F(j) A(j)⁻¹`` (:func:`palette`)
@@ -48,7 +49,9 @@ fast (``benchmarks/bench_skinning.py``).
 
 Rig utilities: :func:`swing_twist` splits a rotation into swing and twist about a
 bone axis, :func:`twist_fraction` gives the rotation a helper joint carries when a
-twist is spread over several joints.
+twist is spread over several joints; :mod:`animlib.rig` builds the rig itself
+(:func:`animlib.rig.insert_twist_joints`: helper joints along a bone, the weights
+redistributed onto them, and poses with the twist spread over them).
 
 References
 ----------
@@ -575,7 +578,8 @@ def lbs(vertices, joints, weights, palette, normals=None):
     ----------
     vertices : array_like, shape (V, 3)
         Bind-pose positions.
-    joints : array_like of int, shape (V, K)
+    joints : array_like of int, shape (V, K), or Influences
+        Joint indices; or an :class:`Influences` (then ``weights`` is None).
     weights : array_like, shape (V, K)
         Convex weights (:func:`validate_weights`).
     palette : array_like, shape (J, 4, 4)

@@ -8,7 +8,7 @@ One module per topic of the lecture (the lessons in ``notebooks/`` follow the sa
   keyframed clips, motion capture, forward dynamics (06–07)
 - ``blend``, ``compress`` — clip blending and channel compression (08–09)
 - ``ik`` — inverse kinematics (10)
-- ``skinning``, ``dualquat``, ``io.gltf`` — rigid, linear blend, dual quaternion and advanced
+- ``skinning``, ``dualquat``, ``rig``, ``io.gltf`` — rigid, linear blend, dual quaternion and advanced
   skinning; glTF characters (11–12)
 - ``models`` — procedural subjects; ``plot``, ``plot_curves``, ``view``, ``view_blend`` — the
   lessons' figures and 3D views; ``check`` — the visual checker; ``student``, ``site`` — teacher tools

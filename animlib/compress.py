@@ -5,41 +5,74 @@ sample (scale 3, rotation 4, translation 3). This module compresses a densely
 sampled clip the way runtimes such as ACL (Animation Compression Library) and
 ozz-animation do, and measures the error the way ACL does.
 
-Pipeline of :func:`compress`
-----------------------------
-1. **Error metric** -- not per channel but on *virtual vertices*: three points
-   at a shell distance (ACL's default 3 cm) along each joint's axes, moved to
-   model space through the whole hierarchy (:func:`shell_error`). A rotation
-   error near the root moves every descendant, so each channel gets a
-   tolerance scaled by its *lever*: the farthest descendant vertex.
-2. **Constant channels** are stored once (the scale of a mocap skeleton, the
-   offsets of its bones).
-3. **Quantisation** -- rotations as *smallest three* (drop the largest
-   component, which is recovered from the unit norm; 2 bits say which),
-   translations and scales *range reduced* (per-channel minimum and extent,
-   then fixed-point in ``[0, 1]``); the number of bits is chosen per channel,
-   the smallest that keeps the quantisation error under a third of its
-   tolerance.
-4. **Keyframe reduction** per channel: starting from the two end frames, the
-   frame of worst error in each segment becomes a key until the cubic curve
-   through the keys (non-uniform Catmull-Rom: Hermite with central-difference
-   tangents) stays within the channel's tolerance everywhere (a
-   Douglas-Peucker-style refinement, vectorised over all channels).
-5. **Verification** -- the decompressed clip is compared with the raw one by
-   the shell metric; if the largest error exceeds the tolerance, all channel
-   tolerances are tightened and steps 3--5 repeat.
+Two methods (:func:`compress` runs both by default and keeps the smaller clip
+within the tolerance):
 
-Decompression (:meth:`CompressedClip.sample`) is vectorised over channels and
-times: one ``searchsorted`` over the keys of all channels, a Hermite segment,
-a normalisation.
+Error metric (both)
+-------------------
+Not per channel but on *virtual vertices*: three points at a shell distance
+(ACL's default 3 cm) along each joint's axes, moved to model space through the
+whole hierarchy (:func:`shell_error`). A rotation error near the root moves
+every descendant. The tolerance bounds the *largest* error over all joints and
+frames of the decompressed clip (measured, not estimated).
 
-Sizes are counted in bits of the stored streams (:meth:`CompressedClip.nbytes`);
-the raw size is ``frames × joints × 10 × 4`` bytes, as ACL counts it.
+``method="keys"`` -- keyframe reduction (smooth clips)
+-----------------------------------------------------
+1. Each channel gets a tolerance scaled by its *lever* (the farthest
+   descendant vertex); constant channels are stored once.
+2. Quantisation: rotations as *smallest three* (drop the largest component,
+   2 bits say which), translations and scales range reduced; the bits per
+   channel are the fewest that keep the error under a third of its tolerance.
+3. Keyframe reduction per channel: the frame of worst error in each span
+   becomes a key until the cubic through the keys (non-uniform Catmull-Rom)
+   stays within the channel's tolerance (Douglas-Peucker-style, vectorised).
+4. Verification by the shell metric; channel tolerances are tightened and
+   steps 2--4 repeat if it fails.
 
-Reference: N. Frechette, *Animation Compression Library*,
-https://github.com/nfrechette/acl (its error metric and the CMU benchmark:
-21.77:1 at 0.01 cm on the CMU database); quaternion smallest-three after
-J. Blow, "Hacking Quaternions", Game Developer, 2002.
+``method="segments"`` -- every sample kept (noisy motion capture)
+-----------------------------------------------------------------
+After ACL (uniform sampling, variable bit rates per track and segment):
+
+1. *Default* tracks (equal to the skeleton's bind pose: BVH bone offsets,
+   unit scales) cost nothing; *constant* tracks and constant components are
+   stored once as float32.
+2. The other components -- rotations *drop W* (folded to ``w >= 0``, ``w``
+   rebuilt from the norm), translations -- are range reduced over the clip
+   (a float16 range) and quantised with a rate of 0 or 1..24 bits chosen per
+   component and segment of :data:`SEGMENT_FRAMES` frames.
+3. The rates come from a greedy search through the hierarchy
+   (:class:`_Allocator`): from the top rate, a round robin lowers each
+   component one step wherever the largest shell error of its joint's subtree
+   (recomputed by forward kinematics of that subtree only, its parent's
+   matrices being exact for the current state) stays within the tolerance;
+   then a rebalancing pass raises one component (a root rotation buys budget
+   for every descendant) and lowers all the others again while the clip
+   shrinks. Leaf joints such as the thumbs, whose vertices sit 3 cm from
+   them, end up with few bits; the hips with many.
+4. Each segment's integer codes are stored in the cheapest of six formats:
+   plain codes, or prediction residuals of order 0, 1 or 2
+   (:func:`predict_residuals`) with one fixed width or Golomb-Rice coded
+   (:func:`rice_encode`); this is lossless, so the error is that of step 3.
+   The sizes are those of the encoded streams, decoded again and checked.
+
+Decompression
+-------------
+:meth:`CompressedClip.sample` is vectorised over channels and times: one
+``searchsorted`` over the keys of all channels, a Hermite segment, a
+normalisation. The clip holds its decoded values; decoding the segment
+streams is a cumulative sum per prediction order (:func:`integrate_residuals`)
+and, for Rice codes, a search of the zeros of the unary stream
+(:func:`rice_decode`) -- array operations, no loop over samples.
+
+Sizes are counted in bits (:meth:`CompressedClip.nbytes`); the raw size is
+``frames × joints × 10 × 4`` bytes, as ACL counts it.
+
+References: N. Frechette, *Animation Compression Library*,
+https://github.com/nfrechette/acl (its error metric; on the CMU database at
+24 fps, v2.1.0: 21.77:1 with a 0.01 cm threshold per clip, a max error of
+0.0495 cm and a 99th percentile of 0.0089 cm); quaternion smallest-three after
+J. Blow, "Hacking Quaternions", Game Developer, 2002; R. F. Rice, "Some
+practical universal noiseless coding techniques", JPL Publication 79-22, 1979.
 """
 from __future__ import annotations
 
@@ -56,6 +89,8 @@ __all__ = [
     "SHELL_DISTANCE", "shell_points", "shell_error", "quantize_rotations",
     "dequantize_rotations", "quantize_range", "dequantize_range", "reduce_keys",
     "cubic_through_keys", "CompressedClip", "compress", "report", "raw_nbytes",
+    "predict_residuals", "integrate_residuals", "zigzag", "unzigzag", "rice_encode",
+    "rice_decode", "SEGMENT_FRAMES", "SEGMENT_LEVELS",
 ]
 
 #: ACL's default virtual-vertex distance, 3 cm, in metres.
@@ -450,6 +485,8 @@ class CompressedClip:
         self.name = name
         self.max_error = self.p99_error = float("nan")
         self.errors = None
+        self.size_bits = None             # set by the segmented method (its own layout)
+        self.method = ""
 
     @property
     def duration(self) -> float:
@@ -457,6 +494,8 @@ class CompressedClip:
 
     def nbytes(self) -> int:
         """Compressed size in bytes (header, constants as float32, key streams)."""
+        if self.size_bits is not None:
+            return int(np.ceil(self.size_bits / 8))
         bits = 16 * 8
         for _tgt, (j, v) in self.constant.items():
             bits += len(j) * (8 + 32 * v.shape[-1])
@@ -529,47 +568,9 @@ def _sample_stream(s: _Stream, f: np.ndarray, n_frames: int) -> np.ndarray:
     return out
 
 
-def compress(skeleton: Skeleton, pose: Pose, fps: float, *, tolerance: float = 1e-4,
-             shell_distance: float = SHELL_DISTANCE, name: str = "",
-             max_rounds: int = 8) -> CompressedClip:
-    """Compress a densely sampled clip within a shell-error tolerance.
-
-    Parameters
-    ----------
-    skeleton : Skeleton
-    pose : Pose, frame shape (F,)
-        Local poses at ``fps`` (e.g. ``Motion.pose`` of a BVH take).
-    fps : float
-        Frames per second.
-    tolerance : float
-        Largest allowed shell error, in the skeleton's length unit (default
-        1e-4 = 0.01 cm for a skeleton in metres, ACL's default precision).
-    shell_distance : float
-        Virtual-vertex distance in the skeleton's unit (default 3 cm in metres).
-    max_rounds : int
-        Tightening rounds of step 5 (see the module docstring).
-
-    Returns
-    -------
-    CompressedClip
-        With ``max_error`` and ``p99_error`` measured on the decompressed frames.
-
-    Raises
-    ------
-    ValueError
-        On a pose that does not match the skeleton, fewer than 2 frames, or a
-        non-positive tolerance, shell distance or fps.
-    """
-    if not isinstance(skeleton, Skeleton):
-        raise ValueError(f"skeleton: expected a Skeleton, got {type(skeleton).__name__}")
-    if not isinstance(pose, Pose) or len(pose.shape) != 1 or pose.n_joints != skeleton.n_joints:
-        raise ValueError(f"pose: expected a Pose of shape (F, {skeleton.n_joints})")
+def _compress_keys(skeleton, pose, fps, tolerance, shell_distance, name, max_rounds):
+    """Keyframe reduction per channel with lever-scaled channel tolerances (steps 2--5)."""
     F, J = pose.shape[0], pose.n_joints
-    if F < 2:
-        raise ValueError(f"pose: need at least 2 frames, got {F}")
-    for nm, val in (("tolerance", tolerance), ("shell_distance", shell_distance), ("fps", fps)):
-        if not (np.isfinite(val) and val > 0):
-            raise ValueError(f"{nm}: expected a positive number, got {val!r}")
     raw = {"rotation": np.swapaxes(align_signs(pose.rotation, axis=0), 0, 1),
            "translation": np.swapaxes(pose.translation, 0, 1),
            "scale": np.swapaxes(pose.scale, 0, 1)}                  # (J, F, D)
@@ -625,6 +626,620 @@ def compress(skeleton: Skeleton, pose: Pose, fps: float, *, tolerance: float = 1
     return best
 
 
+# =========================================================================== segmented streams
+
+#: frames per segment of the ``"segments"`` method: the unit of a rate, a value
+#: format and a prediction restart. Much longer than ACL's 16 because the
+#: segment's heads and headers are paid for less often (CMU takes at 120 fps:
+#: 64 → 21.5:1, 128 → 21.6:1, 256 → 21.9:1, 512 → 21.5:1 before rebalancing).
+SEGMENT_FRAMES = 256
+#: bit rates of the segmented streams: 0 = the segment's range midpoint, else fixed point
+#: quantisation levels ``n`` (codes 0..n) per rate index: ``n = 2^b − 1`` for
+#: b = 1..19 bits; index 0 = no values (the segment's range midpoint). (Half-bit
+#: steps were tried: 2 % larger on the CMU takes.)
+SEGMENT_LEVELS = np.array([0] + [(1 << b) - 1 for b in range(1, 25)])
+#: refine the clip range per segment (8 + 8 bits per component and segment)
+SEGMENT_RANGES = False
+_LEVEL_BITS = np.ceil(np.log2(SEGMENT_LEVELS + 1.0)).astype(int)   # bits of a plain code
+_RATE_BITS = 5            # a segment's rate index (0..24) per component
+_FOLD = np.array([[1, 2, 3]])
+
+
+def _clip_range(v):
+    """Per-component range ``(lo, ext)`` as the decoder holds it: float16 rounded
+    outwards (float32 when a value does not fit a float16); and its size in bits."""
+    vmin, vmax = v.min(axis=1), v.max(axis=1)
+    dtype, nbits = (np.float16, 16) if np.abs(v).max() < 6e4 else (np.float32, 32)
+    lo = vmin.astype(dtype)
+    lo = np.where(lo > vmin, np.nextafter(lo, dtype(-np.inf)), lo)
+    ext = (vmax - lo.astype(float)).astype(dtype)
+    ext = np.where(lo.astype(float) + ext.astype(float) < vmax,
+                   np.nextafter(ext, dtype(np.inf)), ext)
+    lo, ext = lo.astype(float), ext.astype(float)
+    return lo, np.where(ext > 0, ext, 1.0), 2 * nbits
+
+
+def _segment_ranges(v, starts):
+    """Per-frame range ``(lo, ext)``, each ``(C, F)``, that the codes refer to.
+
+    With :data:`SEGMENT_RANGES` the clip range is refined per segment to 8 bits
+    inside it (ACL's per-segment range reduction); without, the clip range is
+    used everywhere (prediction across samples makes a segment range of little
+    use, and it costs 16 bits per component and segment).
+    """
+    lo, ext, _ = _clip_range(v)
+    ext, lo = ext[:, None], lo[:, None]
+    F = v.shape[1]
+    if not SEGMENT_RANGES:
+        return np.broadcast_to(lo, v.shape), np.broadcast_to(ext, v.shape)
+    r = (1 << _RANGE_BITS) - 1
+    smin = np.minimum.reduceat(v, starts, axis=1)
+    smax = np.maximum.reduceat(v, starts, axis=1)
+    ilo = np.clip(np.floor((smin - lo) / ext * r), 0, r)
+    ihi = np.clip(np.ceil((smax - lo) / ext * r), 0, r)
+    seg_of = np.searchsorted(starts, np.arange(F), side="right") - 1
+    slo = (lo + ilo / r * ext)[:, seg_of]
+    sext = ((ihi - ilo) / r * ext)[:, seg_of]
+    return slo, sext
+
+
+def _segment_levels(v, starts):
+    """Every rate of :data:`SEGMENT_LEVELS`: decoded values and integer codes,
+    both ``(C, B, F)`` (rate 0: the segment's range midpoint, code 0)."""
+    slo, sext = _segment_ranges(v, starts)
+    u = np.clip((v - slo) / np.where(sext > 0, sext, 1.0), 0.0, 1.0)
+    out = np.empty((v.shape[0], len(SEGMENT_LEVELS), v.shape[1]))
+    codes = np.zeros(out.shape, np.int64)
+    for i, n in enumerate(SEGMENT_LEVELS):      # ~40 rates, vectorised over all values
+        if n == 0:
+            out[:, i] = slo + 0.5 * sext
+        else:
+            n = float(n)
+            codes[:, i] = np.round(u * n).astype(np.int64)
+            out[:, i] = slo + codes[:, i] / n * sext
+    return out, codes
+
+
+def _by_segment(x, starts, segment):
+    """``(..., F)`` -> ``(..., S, segment)`` padded with the last value, and the valid mask."""
+    F = x.shape[-1]
+    idx = starts[:, None] + np.arange(segment)[None]
+    valid = idx < F
+    return x[..., np.minimum(idx, F - 1)], valid
+
+
+def predict_residuals(codes, order: int):
+    """Residuals of integer codes after a polynomial prediction along the last axis.
+
+    Order 0 returns the codes; order 1 the first code and the first differences
+    ``c[i] − c[i−1]``; order 2 the first code, the first difference and then the
+    second differences ``c[i] − 2 c[i−1] + c[i−2]`` (the first ``order`` entries
+    are the *heads*). The inverse is :func:`integrate_residuals`; both are exact
+    on integers.
+
+    Parameters
+    ----------
+    codes : ndarray of int, shape (..., L)
+        One segment per row.
+    order : {0, 1, 2}
+    """
+    r = np.array(codes, np.int64)
+    for i in range(int(order)):
+        r[..., i + 1:] = np.diff(r[..., i:], axis=-1)
+    return r
+
+
+def integrate_residuals(residuals, order: int):
+    """Inverse of :func:`predict_residuals`: a cumulative sum per order (vectorised)."""
+    c = np.array(residuals, np.int64)
+    for i in reversed(range(int(order))):
+        c[..., i:] = np.cumsum(c[..., i:], axis=-1)
+    return c
+
+
+def zigzag(r):
+    """Signed integers to non-negative ones: 0, −1, 1, −2, … → 0, 1, 2, 3, …"""
+    r = np.asarray(r, np.int64)
+    return np.where(r >= 0, 2 * r, -2 * r - 1)
+
+
+def unzigzag(z):
+    """Inverse of :func:`zigzag`."""
+    z = np.asarray(z, np.int64)
+    return (z >> 1) ^ -(z & 1)
+
+
+def rice_encode(z, k):
+    """Golomb-Rice code of non-negative integers, as two bit streams (vectorised).
+
+    Each value ``z`` is split into a quotient ``z >> k``, written in unary
+    (that many ones and a zero) to the first stream, and the ``k`` low bits,
+    written to the second stream (least significant first). Keeping the two
+    parts apart makes decoding a matter of finding the zeros of the first
+    stream (no bit-serial loop).
+
+    Parameters
+    ----------
+    z : array_like of int, shape (N,)
+        Non-negative values (e.g. :func:`zigzag` of prediction residuals).
+    k : int or array_like of int, shape (N,)
+        Rice parameter per value (0..30).
+
+    Returns
+    -------
+    unary, low : ndarray of bool
+        The two streams; their total length is ``sum((z >> k) + 1 + k)`` bits.
+
+    Reference: R. F. Rice, "Some practical universal noiseless coding
+    techniques", JPL Publication 79-22, 1979.
+    """
+    z = np.asarray(z, np.int64).ravel()
+    k = np.broadcast_to(np.asarray(k, np.int64), z.shape)
+    if z.size and (z.min() < 0 or k.min() < 0 or k.max() > 30):
+        raise ValueError("z: expected non-negative integers; k: expected 0..30")
+    q = z >> k
+    unary = np.ones(int((q + 1).sum()), bool)
+    unary[np.cumsum(q + 1) - 1] = False
+    kmax = int(k.max()) if k.size else 0
+    bit = np.arange(kmax)[None]
+    low = (((z[:, None] >> bit) & 1) == 1)[bit < k[:, None]]
+    return unary, low
+
+
+def rice_decode(unary, low, k, n: int):
+    """Inverse of :func:`rice_encode` for ``n`` values with parameters ``k``."""
+    k = np.broadcast_to(np.asarray(k, np.int64), (int(n),))
+    zeros = np.flatnonzero(~np.asarray(unary, bool))[:n]
+    q = np.diff(np.concatenate([[-1], zeros])) - 1
+    kmax = int(k.max()) if k.size else 0
+    start = np.concatenate([[0], np.cumsum(k)[:-1]])
+    bit = np.arange(kmax)[None]
+    take = bit < k[:, None]
+    idx = np.where(take, start[:, None] + bit, 0)
+    low = np.asarray(low, bool)
+    bits = np.where(take, low[idx] if low.size else False, False)
+    r = (bits.astype(np.int64) << bit).sum(axis=1)
+    return (q << k) | r
+
+
+def _gamma_bits(z):
+    """Length of the Elias gamma code of ``z + 1`` (``z >= 0``): ``2 floor(log2(z + 1)) + 1``."""
+    return 2 * np.floor(np.log2(np.asarray(z, float) + 1.0)) + 1
+
+
+_ORDERS = (0, 1, 2)
+_WIDTH_BITS = 5            # width of a residual field, or a Rice parameter
+_MODE_BITS = 3             # prediction order (0, 1, 2) x (fixed width, Rice)
+_RICE_K = np.arange(0, 21)
+
+
+def _segment_costs(codes, starts, segment):
+    """Bits of the values of every component, bit rate and segment, and the cheapest
+    of the six value formats: both ``(C, B, S)``.
+
+    Formats: prediction order ``k`` in 0, 1, 2 (:func:`predict_residuals`), the
+    residuals after the ``k`` heads stored either with one fixed width
+    (``ceil(log2(range + 1))`` bits, after the smallest) or Golomb-Rice coded
+    (:func:`rice_encode`) after the rounded median, with the best parameter;
+    the width or parameter takes 5 bits, the smallest or the median an Elias
+    gamma code of its :func:`zigzag`. The first head takes ``b`` bits, the second
+    (order 2) a gamma-coded difference. Order 0 fixed width is plain ``b``-bit codes.
+    """
+    seg, valid = _by_segment(codes, starts, segment)                 # (C, B, S, L)
+    L = valid.sum(axis=1)                                            # (S,)
+    b = _LEVEL_BITS[None, :, None]
+    costs = [b * L]
+    big = np.int64(1) << 62
+    for k in _ORDERS:
+        r = predict_residuals(seg, k)
+        body = valid.copy()
+        body[:, :k] = False
+        n_body = np.maximum(L - k, 0)
+        # heads: the first code in b bits, the second (order 2) as a gamma-coded difference
+        head = k * b + (_gamma_bits(zigzag(r[..., 1])) - b if k == 2 else 0) + _WIDTH_BITS
+        if k:
+            hi = np.where(body, r, -big).max(axis=-1)
+            lo = np.where(body, r, big).min(axis=-1)
+            rng = np.where(hi >= lo, hi - lo, 0)
+            width = np.ceil(np.log2(rng + 1.0))
+            costs.append(np.where(L > k, head + _gamma_bits(zigzag(lo)) + n_body * width,
+                                  b * L + 1e9))
+        # Rice after the rounded median of the body (gamma coded)
+        rb = np.where(body, r, 0).astype(float)
+        rb[~np.broadcast_to(body, rb.shape)] = np.nan
+        med = np.nan_to_num(np.round(np.nanmedian(rb, axis=-1))).astype(np.int64)
+        z = np.where(body, zigzag(r - med[..., None]), 0)
+        rice = np.full(z.shape[:-1], np.inf)
+        for kk in _RICE_K:                         # ~20 parameters, vectorised over all
+            rice = np.minimum(rice, np.where(body, (z >> kk) + 1 + kk, 0).sum(axis=-1))
+        rice = rice + _gamma_bits(zigzag(med))
+        costs.append(np.where(L > k, head + rice, b * L + 1e9))
+    costs = np.stack(np.broadcast_arrays(*costs)).astype(float)      # (formats, C, B, S)
+    costs[:, :, 0] = 0                                               # rate 0: no values
+    return costs.min(axis=0), costs.argmin(axis=0)
+
+
+def _local_matrices(rot, trans, scale):
+    """Local matrices ``(..., 4, 4)`` from unit quaternions, translations and scales."""
+    w, x, y, z = np.moveaxis(rot, -1, 0)
+    m = np.zeros(rot.shape[:-1] + (4, 4))
+    m[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    m[..., 0, 1] = 2 * (x * y - w * z)
+    m[..., 0, 2] = 2 * (x * z + w * y)
+    m[..., 1, 0] = 2 * (x * y + w * z)
+    m[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    m[..., 1, 2] = 2 * (y * z - w * x)
+    m[..., 2, 0] = 2 * (x * z - w * y)
+    m[..., 2, 1] = 2 * (y * z + w * x)
+    m[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    m[..., :3, :3] *= scale[..., None, :]
+    m[..., :3, 3] = trans
+    m[..., 3, 3] = 1.0
+    return m
+
+
+def _unfold(xyz):
+    """Drop-W rotations back to unit quaternions (``w >= 0`` rebuilt from the norm)."""
+    w = np.sqrt(np.maximum(1.0 - (xyz * xyz).sum(-1), 0.0))[..., None]
+    q = np.concatenate([w, xyz], axis=-1)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+class _Allocator:
+    """Greedy per-segment bit allocation under the shell metric, through the hierarchy.
+
+    State: a bit rate per animated component and segment. A trial lowers one
+    component's rate by one step in every segment at once; forward kinematics
+    is redone for that joint's subtree only (its parent's model matrices do not
+    change), and a segment keeps the lower rate when the largest shell error
+    of the subtree's joints over the segment's frames stays within the
+    tolerance. All other joints are untouched, so the whole skeleton stays
+    within the tolerance after every accepted step.
+    """
+
+    def __init__(self, skeleton, model_raw, values, comps, folded, starts, tol, distance):
+        self.sk, self.raw, self.values = skeleton, model_raw, values   # values: target -> (J, F, D)
+        self.comps, self.folded, self.starts, self.tol = comps, folded, starts, tol
+        self.F = model_raw.shape[0]
+        self.seg_of = np.searchsorted(starts, np.arange(self.F), side="right") - 1
+        self.V = shell_points(distance).T
+        J = skeleton.n_joints
+        par = skeleton.parents
+        depth = skeleton.depth
+        self.subtree = []
+        for j in range(J):
+            d = np.concatenate([[j], skeleton.descendants(j)]).astype(int)
+            lv = [d[depth[d] == k] for k in np.unique(depth[d])]
+            order = np.concatenate(lv)
+            pos = {int(k): i for i, k in enumerate(order)}
+            steps = [(np.array([pos[int(par[k])] for k in idx]),
+                      np.array([pos[int(k)] for k in idx]), idx) for idx in lv[1:]]
+            self.subtree.append((order, steps))
+        self.par = par
+        self.local = self._local_all()
+        self.model = forward_kinematics(skeleton, self.local)
+
+    def _local_all(self):
+        v = self.values
+        rot = v["rotation"].copy()
+        rot[self.folded] = _unfold(rot[self.folded][..., 1:])
+        return _local_matrices(rot, v["translation"], v["scale"]).swapaxes(0, 1)
+
+    def _local_joint(self, j, override=None):
+        v = {k: self.values[k][j] for k in _TARGETS}
+        if override is not None:
+            tgt, k, x = override
+            v[tgt] = v[tgt].copy()
+            v[tgt][:, k] = x
+        rot = _unfold(v["rotation"][:, 1:]) if self.folded[j] else v["rotation"]
+        return _local_matrices(rot, v["translation"], v["scale"])
+
+    def trial(self, j, local_j):
+        """Model matrices and errors of ``j``'s subtree with a new local transform."""
+        order, steps = self.subtree[j]
+        p = self.par[j]
+        sub_model = np.empty((self.F, len(order), 4, 4))
+        sub_model[:, 0] = local_j if p < 0 else self.model[:, p] @ local_j
+        for pi, ii, idx in steps:          # one step per depth level of the subtree
+            sub_model[:, ii] = sub_model[:, pi] @ self.local[:, idx]
+        d = (self.raw[:, order] - sub_model)[..., :3, :] @ self.V
+        err = np.sqrt((d * d).sum(axis=-2)).max(axis=-1)            # (F, n)
+        return order, sub_model, err
+
+    def _step(self, c, delta, bits, levels_of):
+        """Move component ``c``'s rate by ``delta`` in every segment where the subtree's
+        shell error stays within the tolerance; returns the number of segments moved."""
+        tgt, j, k = self.comps[c]
+        top = len(SEGMENT_LEVELS) - 1
+        cand = bits[c] > 0 if delta < 0 else bits[c] < top
+        if not cand.any():
+            return 0
+        tb = bits[c] + delta * cand
+        x = levels_of[c][tb[self.seg_of], np.arange(self.F)]
+        order, sub_model, err = self.trial(j, self._local_joint(j, (tgt, k, x)))
+        seg_err = np.maximum.reduceat(err.max(axis=1), self.starts)
+        ok = cand & (seg_err <= self.tol)
+        if ok.any():
+            bits[c, ok] += delta
+            fm = ok[self.seg_of]
+            self.values[tgt][j][fm, k] = x[fm]
+            self.local[fm, j] = self._local_joint(j)[fm]
+            self.model[np.ix_(fm, order)] = sub_model[fm]
+        return int(ok.sum())
+
+    def _lower(self, bits, levels_of, seq, max_rounds):
+        for _ in range(max_rounds):   # each round lowers every component by at most one step
+            if not sum(self._step(c, -1, bits, levels_of) for c in seq):
+                break
+
+    def _snapshot(self):
+        return ({k: v.copy() for k, v in self.values.items()}, self.local.copy(),
+                self.model.copy())
+
+    def _restore(self, snap):
+        vals, self.local, self.model = snap
+        for k, v in vals.items():
+            self.values[k][:] = v
+
+    def run(self, levels_of, cost, max_rounds=40, rebalance=None):
+        """Allocate the bit rates; ``levels_of[c]`` is component c's decoded ``(B, F)``.
+
+        1. Round robin from the top rate: every component is lowered by one step per
+           round wherever the tolerance allows, until no step is accepted (this
+           shares the error budget out evenly rather than first come, first served).
+        2. Rebalance: for each component (the ``rebalance`` first, nearest the
+           root first; default all), raise its rate by one step and lower all the
+           others again; keep the change when the clip gets smaller (``cost``:
+           bits per component, rate and segment). A component near the root
+           buys error budget for all its descendants.
+        """
+        S = len(self.starts)
+        bits = np.full((len(self.comps), S), len(SEGMENT_LEVELS) - 1)
+        seq = sorted(range(len(self.comps)), key=lambda c: -self.sk.depth[self.comps[c][1]])
+        self._lower(bits, levels_of, seq, max_rounds)
+
+        rows = np.arange(len(self.comps))[:, None]
+        cols = np.arange(S)[None]
+
+        def size(b):
+            return float(cost[rows, b, cols].sum())
+
+        heads = sorted(range(len(self.comps)), key=lambda c: self.sk.depth[self.comps[c][1]])
+        for c in heads[:len(heads) if rebalance is None else rebalance]:
+            for _ in range(3):
+                snap, before, old = self._snapshot(), size(bits), bits.copy()
+                if not self._step(c, +1, bits, levels_of):
+                    break
+                self._lower(bits, levels_of, [s for s in seq if s != c], 4)
+                if size(bits) < before:
+                    continue
+                self._restore(snap)
+                bits[:] = old
+                break
+        return bits
+
+
+def _encode_segments(codes, bits, fmt, starts):
+    """Encode the chosen codes of every component and segment in its value format
+    (see :func:`_segment_costs`), decode them again and count the bits.
+
+    A loop over components and segments (an offline step), vectorised over the
+    samples of a segment: the residuals, the Rice streams (:func:`rice_encode`)
+    and their decoding are array operations.
+
+    Returns
+    -------
+    nbits : int
+        Bits of all value streams (heads, widths or Rice parameters, offsets, values).
+    decoded : ndarray of int, shape (C, F)
+        The codes rebuilt from the streams (equal to ``codes``; checked).
+    """
+    C, F = codes.shape
+    ends = np.append(starts[1:], F)
+    decoded = np.zeros_like(codes)
+    total = 0
+    for c in range(C):
+        for s, (a, e) in enumerate(zip(starts, ends, strict=True)):
+            b, f = int(_LEVEL_BITS[bits[c, s]]), int(fmt[c, s])
+            x = codes[c, a:e]
+            if bits[c, s] == 0:
+                continue                                  # rate 0: no values
+            if f == 0:                                    # plain b-bit codes
+                total += b * len(x)
+                decoded[c, a:e] = x
+                continue
+            order, rice = {1: (0, True), 2: (1, False), 3: (1, True), 4: (2, False),
+                           5: (2, True)}[f]
+            r = predict_residuals(x, order)
+            head, body = r[:order], r[order:]
+            total += order * b + _WIDTH_BITS
+            if order == 2:
+                total += int(_gamma_bits(zigzag(head[1]))) - b
+            if rice:
+                med = int(np.round(np.median(body)))
+                z = zigzag(body - med)
+                k = int(np.argmin([((z >> kk) + 1 + kk).sum() for kk in _RICE_K]))
+                unary, low = rice_encode(z, k)
+                total += int(_gamma_bits(zigzag(med))) + len(unary) + len(low)
+                body_back = unzigzag(rice_decode(unary, low, k, len(z))) + med
+            else:
+                lo = int(body.min())
+                width = int(np.ceil(np.log2(body.max() - lo + 1.0)))
+                total += int(_gamma_bits(zigzag(lo))) + width * len(body)
+                body_back = (body - lo) + lo              # stored as width-bit offsets
+            back = integrate_residuals(np.concatenate([head, body_back]), order)
+            if not np.array_equal(back, x):               # pragma: no cover - a bug
+                raise RuntimeError("segment codes do not round-trip")
+            decoded[c, a:e] = back
+    return int(total), decoded
+
+
+def _compress_segments(skeleton, pose, fps, tolerance, shell_distance, name,
+                       segment=SEGMENT_FRAMES, rebalance=True):
+    """Uniformly sampled streams, per-segment ranges and hierarchical bit allocation."""
+    F, J = pose.shape[0], pose.n_joints
+    starts = np.arange(0, F, segment)
+    bind = skeleton.bind
+    rot = np.swapaxes(pose.rotation, 0, 1)
+    rot = np.where(rot[..., :1] < 0, -rot, rot)                      # w >= 0: drop W
+    raw = {"rotation": rot, "translation": np.swapaxes(pose.translation, 0, 1),
+           "scale": np.swapaxes(pose.scale, 0, 1)}                  # (J, F, D)
+    default = {"rotation": bind.rotation, "translation": bind.translation, "scale": bind.scale}
+    values = {k: raw[k].copy() for k in _TARGETS}
+    constant, comps, const_bits = {}, [], 128 + 2 * 3 * J           # header, track kinds
+    folded = np.zeros(J, bool)
+    for tgt in _TARGETS:
+        x = raw[tgt]
+        d = default[tgt]
+        if tgt == "rotation":
+            d = np.where(d[..., :1] < 0, -d, d)
+        is_def = np.abs(x - d[:, None]).max(axis=(1, 2)) <= 1e-7
+        ptp = np.ptp(x, axis=1)                                         # (J, D)
+        is_const = ~is_def & (ptp.max(axis=1) <= 1e-7)
+        cj = np.flatnonzero(is_def | is_const)
+        c = np.where(is_def[:, None], d, x[:, 0])[cj].astype(np.float32).astype(float)
+        if tgt == "rotation":
+            c /= np.linalg.norm(c, axis=-1, keepdims=True)
+        if len(cj):
+            constant[tgt] = (cj, c)
+            values[tgt][cj] = c[:, None]
+        const_bits += int(is_const.sum()) * 32 * x.shape[-1]
+        for j in np.flatnonzero(~(is_def | is_const)):
+            first = 1 if tgt == "rotation" else 0
+            if tgt == "rotation":
+                folded[j] = True
+            const_bits += x.shape[-1] - first                            # component flags
+            for k in range(first, x.shape[-1]):
+                if ptp[j, k] <= 1e-7:
+                    values[tgt][j, :, k] = np.float32(x[j, 0, k])
+                    const_bits += 32
+                else:
+                    comps.append((tgt, int(j), k))
+    model_raw = forward_kinematics(skeleton, pose)
+    levels_of = []
+    if comps:
+        v = np.stack([raw[t][j][:, k] for t, j, k in comps])
+        dec, codes = _segment_levels(v, starts)
+        cost, _ = _segment_costs(codes, starts, segment)
+        levels_of = list(dec)
+        for (t, j, k), lv in zip(comps, levels_of, strict=True):
+            values[t][j][:, k] = lv[-1]                                  # start: the top rate
+    alloc = _Allocator(skeleton, model_raw, values, comps, folded, starts,
+                       tolerance * (1 - 1e-9), shell_distance)
+    if len(comps):
+        bits = alloc.run(levels_of, cost, rebalance=None if rebalance else 0)
+        _, fmt = _segment_costs(codes, starts, segment)
+        rows, cols = np.arange(len(comps))[:, None], np.arange(len(starts))[None]
+        seg_of = np.searchsorted(starts, np.arange(F), side="right") - 1
+        chosen = codes[rows, bits[:, seg_of], np.arange(F)[None]]      # (C, F)
+        value_bits, decoded = _encode_segments(chosen, bits, fmt[rows, bits, cols], starts)
+        # the decoder's values, from the decoded codes (bit-identical to the allocator's)
+        slo, sext = _segment_ranges(v, starts)
+        n = SEGMENT_LEVELS[bits[:, seg_of]].astype(float)
+        back = np.where(n > 0, slo + decoded / np.maximum(n, 1) * sext, slo + 0.5 * sext)
+        for (t, j, k), x in zip(comps, back, strict=True):
+            values[t][j][:, k] = x
+        stream_bits = value_bits + len(comps) * (
+            _clip_range(v)[2] + len(starts) * (2 * _RANGE_BITS * SEGMENT_RANGES + _RATE_BITS
+                                               + _MODE_BITS))
+    else:
+        bits, stream_bits = np.zeros((0, len(starts)), int), 0
+    streams = {}
+    for tgt in _TARGETS:
+        aj = np.array(sorted({j for t, j, _ in comps if t == tgt}), dtype=int)
+        if not len(aj):
+            continue
+        v = values[tgt][aj]
+        if tgt == "rotation":
+            v = _unfold(v[..., 1:])
+            v = np.swapaxes(align_signs(np.swapaxes(v, 0, 1), axis=0), 0, 1)
+        streams[tgt] = _Stream(tgt, aj, [None] * len(aj), np.arange(len(aj) + 1) * F,
+                               np.tile(np.arange(F), len(aj)), v.reshape(-1, v.shape[-1]),
+                               segmented=np.ones(len(aj), bool))
+    cc = CompressedClip(F, J, fps, constant, streams, name)
+    cc.size_bits = const_bits + stream_bits
+    cc.bit_rates = bits
+    cc.components = comps
+    return cc
+
+
+def compress(skeleton: Skeleton, pose: Pose, fps: float, *, tolerance: float = 1e-4,
+             shell_distance: float = SHELL_DISTANCE, name: str = "",
+             method: str = "auto", segment: int = SEGMENT_FRAMES, rebalance: bool = True,
+             max_rounds: int = 8) -> CompressedClip:
+    """Compress a densely sampled clip within a shell-error tolerance.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    pose : Pose, frame shape (F,)
+        Local poses at ``fps`` (e.g. ``Motion.pose`` of a BVH take).
+    fps : float
+        Frames per second.
+    tolerance : float
+        Largest allowed shell error, in the skeleton's length unit (default
+        1e-4 = 0.01 cm for a skeleton in metres, ACL's default precision).
+    shell_distance : float
+        Virtual-vertex distance in the skeleton's unit (default 3 cm in metres).
+    method : {"auto", "keys", "segments"}
+        ``"keys"``: keyframe reduction per channel (steps 2--5 of the module
+        docstring; best for smooth clips). ``"segments"``: every sample kept,
+        per-segment ranges and bit rates allocated through the hierarchy
+        (ACL's scheme; best for noisy mocap). ``"auto"`` runs both and keeps the
+        smaller clip among those within the tolerance.
+    segment : int
+        Frames per segment of the ``"segments"`` method (ACL: about 16; here
+        :data:`SEGMENT_FRAMES`).
+    rebalance : bool
+        Second stage of the ``"segments"`` bit allocation (a few percent smaller,
+        about three times slower); off for quick sweeps.
+    max_rounds : int
+        Tightening rounds of step 5 of the ``"keys"`` method.
+
+    Returns
+    -------
+    CompressedClip
+        With ``max_error`` and ``p99_error`` measured on the decompressed frames
+        (``errors``: the shell error per frame and joint) and ``method``.
+
+    Raises
+    ------
+    ValueError
+        On a pose that does not match the skeleton, fewer than 2 frames, or a
+        non-positive tolerance, shell distance or fps, or an unknown method.
+    """
+    if not isinstance(skeleton, Skeleton):
+        raise ValueError(f"skeleton: expected a Skeleton, got {type(skeleton).__name__}")
+    if not isinstance(pose, Pose) or len(pose.shape) != 1 or pose.n_joints != skeleton.n_joints:
+        raise ValueError(f"pose: expected a Pose of shape (F, {skeleton.n_joints})")
+    F = pose.shape[0]
+    if F < 2:
+        raise ValueError(f"pose: need at least 2 frames, got {F}")
+    for nm, val in (("tolerance", tolerance), ("shell_distance", shell_distance), ("fps", fps)):
+        if not (np.isfinite(val) and val > 0):
+            raise ValueError(f"{nm}: expected a positive number, got {val!r}")
+    if method not in ("auto", "keys", "segments"):
+        raise ValueError(f"method: expected 'auto', 'keys' or 'segments', got {method!r}")
+    if int(segment) != segment or segment < 2:
+        raise ValueError(f"segment: expected an integer >= 2, got {segment!r}")
+    out = []
+    if method in ("auto", "keys"):
+        c = _compress_keys(skeleton, pose, fps, tolerance, shell_distance, name, max_rounds)
+        c.method = "keys"
+        out.append(c)
+    if method in ("auto", "segments"):
+        c = _compress_segments(skeleton, pose, fps, tolerance, shell_distance, name, int(segment),
+                               bool(rebalance))
+        err = shell_error(skeleton, pose, c.decompress(), shell_distance)
+        c.errors, c.max_error, c.p99_error = err, float(err.max()), float(np.percentile(err, 99))
+        c.method = "segments"
+        out.append(c)
+    ok = [c for c in out if c.max_error <= tolerance]
+    if ok:
+        return min(ok, key=lambda c: c.nbytes())
+    return min(out, key=lambda c: c.max_error)
+
+
 # =========================================================================== report
 
 @dataclass
@@ -643,11 +1258,11 @@ class Report:
 
     def __str__(self):
         lines = [f"{'clip':<16}{'frames':>7}{'raw kB':>9}{'comp kB':>9}{'ratio':>8}"
-                 f"{'max err':>10}{'p99 err':>10}"]
+                 f"{'max err':>10}{'p99 err':>10}  method"]
         for r in self.rows:
             lines.append(f"{r['name']:<16}{r['frames']:>7}{r['raw'] / 1e3:>9.1f}"
                          f"{r['compressed'] / 1e3:>9.2f}{r['ratio']:>8.1f}"
-                         f"{r['max_error']:>10.3g}{r['p99_error']:>10.3g}")
+                         f"{r['max_error']:>10.3g}{r['p99_error']:>10.3g}  {r.get('method', '')}")
         lines.append(f"{'total':<16}{'':>7}{self.raw_bytes / 1e3:>9.1f}"
                      f"{self.compressed_bytes / 1e3:>9.2f}{self.ratio:>8.1f}"
                      f"{self.max_error:>10.3g}{self.p99_error:>10.3g}")
@@ -684,7 +1299,7 @@ def _progress(n: int, enabled):
 
 
 def report(items, *, tolerance: float = 1e-4, shell_distance: float = SHELL_DISTANCE,
-           progress=True) -> tuple[Report, list]:
+           progress=True, **options) -> tuple[Report, list]:
     """Compress a set of clips and report sizes and shell errors.
 
     Parameters
@@ -696,6 +1311,8 @@ def report(items, *, tolerance: float = 1e-4, shell_distance: float = SHELL_DIST
     progress : bool or callable
         Show a progress bar (ipywidgets in Jupyter, a text line on stderr), or
         call ``progress(i, name)`` after each clip.
+    **options
+        Passed to :func:`compress` (``method``, ``segment``, ``rebalance``).
 
     Returns
     -------
@@ -708,12 +1325,13 @@ def report(items, *, tolerance: float = 1e-4, shell_distance: float = SHELL_DIST
     tick = _progress(len(items), progress)
     rows, comp, errs = [], [], []
     for i, (name, sk, pose, fps) in enumerate(items):
-        c = compress(sk, pose, fps, tolerance=tolerance, shell_distance=shell_distance, name=name)
+        c = compress(sk, pose, fps, tolerance=tolerance, shell_distance=shell_distance, name=name,
+                     **options)
         comp.append(c)
         errs.append(c.errors.ravel())
         rows.append({"name": name, "frames": c.n_frames, "raw": c.raw_nbytes(),
                      "compressed": c.nbytes(), "ratio": c.ratio, "max_error": c.max_error,
-                     "p99_error": c.p99_error, "keys": c.n_keys})
+                     "p99_error": c.p99_error, "keys": c.n_keys, "method": c.method})
         tick(i + 1, name)
     e = np.concatenate(errs) if errs else np.zeros(1)
     rep = Report(rows, sum(r["raw"] for r in rows), sum(r["compressed"] for r in rows),

@@ -146,16 +146,6 @@ def test_report_totals_and_progress(sk):
     assert "total" in str(rep) and len(rep.rows) == 2
 
 
-def test_cmu_clip_meets_the_shell_tolerance(assets):
-    from animlib import mocap
-    from animlib.io import bvh
-
-    m = mocap.drop_tpose(bvh.load(assets / "bvh" / "02_03.bvh", length_scale=CMU_TO_METRES))
-    c = cz.compress(m.skeleton, m.pose, m.fps, tolerance=1e-4)   # 0.01 cm
-    assert c.max_error <= 1e-4
-    assert c.ratio > 8
-
-
 def test_checker_smallest_three_verdicts():
     from animlib import check
 
@@ -177,3 +167,100 @@ def test_checker_smallest_three_verdicts():
         raise NotImplementedError
 
     assert check.smallest_three(stub).status == "not attempted"
+
+
+# --------------------------------------------------------------------------- segments method
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(0, 2), st.integers(1, 40))
+def test_prediction_residuals_round_trip(seed, order, n):
+    x = np.random.default_rng(seed).integers(-(1 << 20), 1 << 20, size=(3, n))
+    r = cz.predict_residuals(x, order)
+    np.testing.assert_array_equal(cz.integrate_residuals(r, order), x)
+    np.testing.assert_array_equal(r[:, 0], x[:, 0])          # the first head is the code
+    if order == 1 and n > 1:
+        np.testing.assert_array_equal(r[:, 1:], np.diff(x, axis=1))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.integers(-5000, 5000), min_size=0, max_size=60), st.integers(0, 12))
+def test_rice_code_round_trip_and_length(values, k):
+    r = np.array(values, np.int64)
+    z = cz.zigzag(r)
+    assert np.all(z >= 0)
+    np.testing.assert_array_equal(cz.unzigzag(z), r)
+    unary, low = cz.rice_encode(z, k)
+    assert len(unary) + len(low) == int(((z >> k) + 1 + k).sum())
+    np.testing.assert_array_equal(cz.rice_decode(unary, low, k, len(z)), z)
+
+
+def test_rice_code_per_value_parameters_and_bad_input():
+    z = np.array([0, 1, 900, 3, 70000])
+    k = np.array([0, 3, 5, 0, 12])
+    unary, low = cz.rice_encode(z, k)
+    np.testing.assert_array_equal(cz.rice_decode(unary, low, k, len(z)), z)
+    with pytest.raises(ValueError, match="non-negative"):
+        cz.rice_encode([-1, 2], 2)
+
+
+def test_segments_method_on_the_procedural_walk(sk, walk_dense):
+    c = cz.compress(sk, walk_dense, 60.0, tolerance=1e-4, method="segments", rebalance=False)
+    assert c.method == "segments" and c.max_error <= 1e-4
+    err = cz.shell_error(sk, walk_dense, c.decompress())
+    assert err.max() <= 1e-4 and err.max() == pytest.approx(c.max_error)
+    p = c.sample(np.array([0.5, 10.5]) / 60.0)             # between frames: unit rotations
+    np.testing.assert_allclose(np.linalg.norm(p.rotation, axis=-1), 1.0, atol=1e-12)
+    coarse = cz.compress(sk, walk_dense, 60.0, tolerance=1e-3, method="segments",
+                         rebalance=False)
+    assert coarse.nbytes() < c.nbytes() and coarse.max_error <= 1e-3
+
+
+def test_compress_rejects_unknown_method(sk, walk_dense):
+    with pytest.raises(ValueError, match="method"):
+        cz.compress(sk, walk_dense, 60.0, method="zip")
+    with pytest.raises(ValueError, match="segment"):
+        cz.compress(sk, walk_dense, 60.0, method="segments", segment=1)
+
+
+def _independent_shell_error(skel, raw, lossy, distance=0.03):
+    """The shell metric recomputed here without animlib.compress (model-space vertices)."""
+    from animlib.skeleton import forward_kinematics
+
+    a, b = forward_kinematics(skel, raw), forward_kinematics(skel, lossy)
+    verts = np.concatenate([np.eye(3) * distance, np.ones((1, 3))])        # (4, 3) columns
+    return np.linalg.norm(np.einsum("...ij,jk->...ik", (a - b)[..., :3, :], verts), axis=-2)
+
+
+def _cmu(assets, name, fps=None):
+    from animlib import mocap
+    from animlib.io import bvh
+
+    m = mocap.drop_tpose(bvh.load(assets / "bvh" / f"{name}.bvh", length_scale=CMU_TO_METRES))
+    return m if fps is None else mocap.resample(m, fps)
+
+
+def test_cmu_take_at_120fps_reaches_acl_ratio_within_the_max_error(assets):
+    m = _cmu(assets, "02_03")
+    c = cz.compress(m.skeleton, m.pose, m.fps, tolerance=1e-4, method="segments")
+    err = _independent_shell_error(m.skeleton, m.pose, c.decompress())
+    assert err.max() <= 1e-4                 # fails if any vertex of any frame is off by more
+    assert c.ratio >= 20.0                   # this short take; 22.9:1 over the three takes
+    keys = cz.compress(m.skeleton, m.pose, m.fps, tolerance=1e-4, method="keys")
+    assert c.ratio > 1.5 * keys.ratio        # ACL's scheme beats keyframes on noisy mocap
+    # the error budget goes where the lever is: the hips get more bits than a thumb
+    sk = m.skeleton
+    rates = {(j, k): cz.SEGMENT_LEVELS[b].mean() for (t, j, k), b in
+             zip(c.components, c.bit_rates, strict=True) if t == "rotation"}
+    hips = np.mean([v for (j, _), v in rates.items() if j == sk.index("Hips")])
+    thumb = np.mean([v for (j, _), v in rates.items() if j == sk.index("LThumb")])
+    assert np.log2(hips + 1) > np.log2(thumb + 1) + 3
+
+
+@pytest.mark.parametrize("name", ["02_01", "02_03", "02_04"])
+def test_cmu_takes_at_24fps_keep_the_error_bound(assets, name):
+    m = _cmu(assets, name, fps=24.0)
+    c = cz.compress(m.skeleton, m.pose, m.fps, tolerance=1e-4, method="segments",
+                    rebalance=False)
+    err = _independent_shell_error(m.skeleton, m.pose, c.decompress())
+    assert err.max() <= 1e-4 and np.percentile(err.max(axis=-1), 99) <= 1e-4
+    assert c.ratio > 8

@@ -842,12 +842,13 @@ def _segment_costs(codes, starts, segment):
             lo = np.where(body, r, big).min(axis=-1)
             rng = np.where(hi >= lo, hi - lo, 0)
             width = np.ceil(np.log2(rng + 1.0))
+            lo = np.where(hi >= lo, lo, 0)                           # empty bodies
             costs.append(np.where(L > k, head + _gamma_bits(zigzag(lo)) + n_body * width,
                                   b * L + 1e9))
         # Rice after the rounded median of the body (gamma coded)
-        rb = np.where(body, r, 0).astype(float)
-        rb[~np.broadcast_to(body, rb.shape)] = np.nan
-        med = np.nan_to_num(np.round(np.nanmedian(rb, axis=-1))).astype(np.int64)
+        rb = np.where(body, r, np.nan)
+        rb = np.where(body.any(axis=-1, keepdims=True), rb, 0.0)     # empty bodies: 0
+        med = np.round(np.nanmedian(rb, axis=-1)).astype(np.int64)
         z = np.where(body, zigzag(r - med[..., None]), 0)
         rice = np.full(z.shape[:-1], np.inf)
         for kk in _RICE_K:                         # ~20 parameters, vectorised over all

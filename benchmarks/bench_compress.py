@@ -128,7 +128,7 @@ def main(argv=None):
         rate = "120 fps (file)" if fps is None else "24 fps (resampled)"
         print(f"\n== {rate}: {len(items)} clips, {frames} frames ==")
         print(rep)
-        print(f"animlib : ratio {rep.ratio:6.2f}:1  max {100 * rep.max_error:.4f} cm  "
+        print(f"animlib : ratio {rep.ratio:6.2f}:1  max {100 * rep.max_error:.5f} cm  "
               f"p99 {100 * rep.p99_error:.4f} cm  compress {t_comp:.2f} s, decompress all "
               f"frames {1e3 * t_dec:.1f} ms")
         print(f"  keys  : ratio {rep_k.ratio:6.2f}:1  max {100 * rep_k.max_error:.4f} cm  "

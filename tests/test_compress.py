@@ -264,3 +264,23 @@ def test_cmu_takes_at_24fps_keep_the_error_bound(assets, name):
     err = _independent_shell_error(m.skeleton, m.pose, c.decompress())
     assert err.max() <= 1e-4 and np.percentile(err.max(axis=-1), 99) <= 1e-4
     assert c.ratio > 8
+
+
+def test_segments_method_short_clips_and_a_spinning_joint_without_warnings(sk, walk_dense):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                      # no RuntimeWarning on empty bodies
+        for F in (2, 3, 17):
+            c = cz.compress(sk, walk_dense[:F], 60.0, method="segments", rebalance=False)
+            assert c.max_error <= 1e-4 and c.nbytes() > 0
+        # a joint turning three times: w changes sign, the drop-W fold jumps
+        F = walk_dense.shape[0]
+        q = walk_dense.rotation.copy()
+        q[:, 0] = quat.from_axis_angle(np.array([0, 1.0, 0]), np.linspace(0, 6 * np.pi, F))
+        spin = walk_dense.replace(rotation=q)
+        c = cz.compress(sk, spin, 60.0, method="segments", rebalance=False)
+    assert cz.shell_error(sk, spin, c.decompress()).max() <= 1e-4
+    half = c.sample((np.arange(F - 1) + 0.5) / 60.0)     # between frames: no flips, unit norm
+    np.testing.assert_allclose(np.linalg.norm(half.rotation, axis=-1), 1.0, atol=1e-12)
+    assert quat.angle_between(half.rotation[:, 0], spin.rotation[1:, 0]).max() < 0.2

@@ -630,15 +630,17 @@ def _compress_keys(skeleton, pose, fps, tolerance, shell_distance, name, max_rou
 
 #: frames per segment of the ``"segments"`` method: the unit of a rate, a value
 #: format and a prediction restart. Much longer than ACL's 16 because the
-#: segment's heads and headers are paid for less often (CMU takes at 120 fps:
-#: 64 → 21.5:1, 128 → 21.6:1, 256 → 21.9:1, 512 → 21.5:1 before rebalancing).
+#: segment's heads and headers are paid for less often (the three CMU takes at
+#: 120 fps, 0.01 cm: 128 → 22.5:1, 256 → 22.9:1, 512 → 22.1:1).
 SEGMENT_FRAMES = 256
 #: bit rates of the segmented streams: 0 = the segment's range midpoint, else fixed point
 #: quantisation levels ``n`` (codes 0..n) per rate index: ``n = 2^b − 1`` for
 #: b = 1..19 bits; index 0 = no values (the segment's range midpoint). (Half-bit
 #: steps were tried: 2 % larger on the CMU takes.)
 SEGMENT_LEVELS = np.array([0] + [(1 << b) - 1 for b in range(1, 25)])
-#: refine the clip range per segment (8 + 8 bits per component and segment)
+#: refine the clip range per segment (8 + 8 bits per component and segment, as
+#: ACL does); off: with prediction residuals it costs more than it saves (CMU
+#: 02_01 at 120 fps, 256-frame segments: 21.3:1 with, 22.5:1 without)
 SEGMENT_RANGES = False
 _LEVEL_BITS = np.ceil(np.log2(SEGMENT_LEVELS + 1.0)).astype(int)   # bits of a plain code
 _RATE_BITS = 5            # a segment's rate index (0..24) per component

@@ -16,8 +16,10 @@ run:
 - ``lzma`` (Python's standard library, lossless) and ``float16`` (every value
   rounded to half precision) on the same raw float32 streams, as peers.
 
-The CMU length unit is checked against the skeleton's height (1 unit = 0.056444 m
-makes subject 02 about 1.7 m tall). The takes start with a T-pose frame, which is
+The CMU length unit is checked against the skeleton's height: with 1 unit =
+0.056444 m the T-pose joints of subject 02 span 1.47 m from the toes to the end
+site above the head joint (the skull and the soles add the rest of an adult's
+height). The takes start with a T-pose frame, which is
 dropped (as a clean-up pass would). Two sample rates are reported: the file's
 120 fps and 24 fps (resampled), the rate of the CMU FBX conversion that ACL's
 published numbers use.

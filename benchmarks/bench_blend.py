@@ -16,24 +16,13 @@ Run: ``python benchmarks/bench_blend.py [--characters N] [--repeat R]``.
 from __future__ import annotations
 
 import argparse
-import time
-from pathlib import Path
 
 import numpy as np
 
 from animlib import blend, models, mocap
 from animlib.io import bvh
+from _common import BVH_ASSETS as ASSETS, best_of
 
-ASSETS = Path(__file__).resolve().parents[1].parent / "shared" / "assets" / "bvh"
-
-
-def best_of(fn, repeat):
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def subject():

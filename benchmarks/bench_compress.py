@@ -31,7 +31,6 @@ from __future__ import annotations
 import argparse
 import lzma
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -39,8 +38,8 @@ from animlib import compress as cz
 from animlib import mocap
 from animlib.io import bvh
 from animlib.skeleton import Pose
+from _common import BVH_ASSETS as ASSETS
 
-ASSETS = Path(__file__).resolve().parents[1].parent / "shared" / "assets" / "bvh"
 CMU_TO_METRES = 0.056444
 TARGET = 22.0
 ACL_CMU = ("ACL v2.1.0 on the CMU database (docs/cmu_performance.md): 2534 clips at 24 fps, "

@@ -20,22 +20,12 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
 from animlib.io import bvh
+from _common import BVH_ASSETS as ASSETS, best_of
 
-ASSETS = Path(__file__).resolve().parents[1].parent / "shared" / "assets" / "bvh"
-
-
-def best_of(fn, repeat):
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def animlib_load_fk(path):

@@ -56,6 +56,7 @@ References
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -80,6 +81,9 @@ __all__ = [
 ]
 
 _EPS = 1e-12
+_LEVI_CIVITA = np.zeros((3, 3, 3))                  # ε_ijk: (a × b)_i = ε_ijk a_j b_k
+_LEVI_CIVITA[[0, 1, 2], [1, 2, 0], [2, 0, 1]] = 1.0
+_LEVI_CIVITA[[0, 2, 1], [2, 1, 0], [1, 0, 2]] = -1.0
 
 
 # ------------------------------------------------------------------ small kernels
@@ -363,13 +367,42 @@ class Chain:
         s(self, "dof_axis", np.array(ax, dtype=float).reshape(-1, 3))
         s(self, "lower", np.array(lo, dtype=float))
         s(self, "upper", np.array(hi, dtype=float))
-        K = np.zeros((len(dj), 3, 3))
+        # Forward kinematics as a product of 4×4 transforms, one per DOF:
+        # C₀ = I, C_{k+1} = C_k · G_k · R(a_k, θ_k), where G_k is the constant
+        # transform (offsets, rest rotations) between DOF k − 1's frame and DOF k's,
+        # and R(a, θ) = I + sin θ K + (1 − cos θ) K² (K the cross-product matrix of
+        # a). G_k R(a_k, θ_k) = G_k + sin θ (G_k K) + (1 − cos θ)(G_k K²) is built
+        # for all DOFs in a few array operations; joint i's frame is
+        # C_{J_i} · H_i, the effector C_m · H_end.
+        m = len(dj)
+        G = np.zeros((m, 4, 4))
+        H = np.zeros((n, 4, 4))
+        J = np.zeros(n, dtype=np.int64)
+        T = np.eye(4)
+        k = 0
+        for i in range(n):
+            step = np.eye(4)
+            step[:3, :3] = rest[i]
+            step[:3, 3] = off[i]
+            T = T @ step
+            while k < m and dj[k] == i:
+                G[k] = T
+                T = np.eye(4)
+                k += 1
+            H[i] = T
+            J[i] = k
+        end = np.eye(4)
+        end[:3, 3] = eo
+        T = T @ end
+        K = np.zeros((m, 4, 4))
         for k, a in enumerate(ax):
-            K[k] = [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]
-        s(self, "_K", K)
-        s(self, "_K2", K @ K)
-        s(self, "_offset_nonzero", np.any(off != 0.0, axis=-1))
-        s(self, "_rest_identity", np.all(np.abs(self.rest - np.eye(3)) == 0.0, axis=(-2, -1)))
+            K[k, :3, :3] = [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]
+        s(self, "_G", G)
+        s(self, "_GK", G @ K)
+        s(self, "_GK2", G @ K @ K)
+        s(self, "_H", H)
+        s(self, "_H_joint", J)
+        s(self, "_H_end", T)
 
     @property
     def n_joints(self) -> int:
@@ -401,6 +434,41 @@ class Chain:
             raise ValueError(f"{name}: expected shape (..., {self.n_dofs}), got {th.shape}")
         return th
 
+    def _frames(self, theta):
+        """The DOF frames ``C`` (..., m + 1, 4, 4) of angles ``theta`` (..., m), ``C[..., 0] = I``.
+
+        No validation: the solvers' inner loops call this with checked angles.
+        """
+        m = self.n_dofs
+        if theta.ndim == 1:
+            # one pose: 2-d products (np.dot has the smallest fixed cost)
+            C = np.empty((m + 1, 4, 4))
+            C[0] = np.eye(4)
+            if m:
+                L = self._G + np.sin(theta)[:, None, None] * self._GK \
+                    + (1.0 - np.cos(theta))[:, None, None] * self._GK2
+                for k in range(m):
+                    np.dot(C[k], L[k], out=C[k + 1])
+            return C
+        lead = theta.shape[:-1]
+        C = np.empty(lead + (m + 1, 4, 4))
+        C[..., 0, :, :] = np.eye(4)
+        if m:
+            L = self._G + np.sin(theta)[..., None, None] * self._GK \
+                + (1.0 - np.cos(theta))[..., None, None] * self._GK2
+            for k in range(m):
+                np.matmul(C[..., k, :, :], L[..., k, :, :], out=C[..., k + 1, :, :])
+        return C
+
+    def _effector(self, C):
+        """Effector position (..., 3) from the DOF frames of :meth:`_frames`."""
+        return C[..., -1, :3, :] @ self._H_end[:, 3]
+
+    def _pivots_axes(self, C):
+        """DOF pivots and axes (..., m, 3) in the base frame from the DOF frames."""
+        return C[..., 1:, :3, 3], np.einsum("...kij,kj->...ki", C[..., 1:, :3, :3],
+                                            self.dof_axis)
+
     def forward(self, theta):
         """Forward kinematics of the chain.
 
@@ -417,35 +485,12 @@ class Chain:
             ``effector_rotation`` (..., 3, 3).
         """
         theta = np.asarray(theta, dtype=float)
-        lead = theta.shape[:-1]
-        n, m = self.n_joints, self.n_dofs
-        pos = np.empty(lead + (n, 3))
-        rots = np.empty(lead + (n, 3, 3))
-        piv = np.empty(lead + (m, 3))
-        axes = np.empty(lead + (m, 3))
-        # R(a, θ) = I + sin θ K + (1 − cos θ) K², K the cross-product matrix of a
-        sin = np.sin(theta)[..., None, None]
-        vers = 1.0 - np.cos(theta)[..., None, None]
-        R = np.empty(lead + (3, 3))
-        R[...] = np.eye(3)
-        p = np.zeros(lead + (3,))
-        k = 0
-        for i in range(n):
-            if self._offset_nonzero[i]:
-                p = p + R @ self.offsets[i]
-            if not self._rest_identity[i]:
-                R = R @ self.rest[i]
-            while k < m and self.dof_joint[k] == i:
-                axes[..., k, :] = R @ self.dof_axis[k]
-                piv[..., k, :] = p
-                R = (R + sin[..., k, :, :] * (R @ self._K[k])
-                     + vers[..., k, :, :] * (R @ self._K2[k]))
-                k += 1
-            pos[..., i, :] = p
-            rots[..., i, :, :] = R
-        eff = p + R @ self.end_offset
-        return {"positions": pos, "rotations": rots, "pivots": piv, "axes": axes,
-                "effector": eff, "effector_rotation": R}
+        C = self._frames(theta)
+        F = C[..., self._H_joint, :, :] @ self._H
+        E = C[..., -1, :, :] @ self._H_end
+        piv, axes = self._pivots_axes(C)
+        return {"positions": F[..., :3, 3], "rotations": F[..., :3, :3], "pivots": piv,
+                "axes": axes, "effector": E[..., :3, 3], "effector_rotation": E[..., :3, :3]}
 
 
 def chain_positions(chain: Chain, theta) -> np.ndarray:
@@ -712,6 +757,135 @@ def ccd_step(pivot, axis, effector, target):
     return np.where(x * x + y * y > 1e-24 * scale + 1e-300, np.arctan2(y, x), 0.0)
 
 
+class _ArrayOps:
+    """The few functions a CCD sweep calls, on arrays of a batch of solves."""
+
+    cos = staticmethod(np.cos)
+    sin = staticmethod(np.sin)
+    mod = staticmethod(np.mod)
+    project = staticmethod(_project_angle)
+
+    @staticmethod
+    def clip(x, lo, hi):
+        return np.clip(x, lo, hi)
+
+    @staticmethod
+    def turn(y, x, scale):
+        return np.where(x * x + y * y > 1e-24 * scale + 1e-300, np.arctan2(y, x), 0.0)
+
+
+class _ScalarOps:
+    """The same functions on Python floats: one solve, no numpy per-call cost."""
+
+    cos = staticmethod(math.cos)
+    sin = staticmethod(math.sin)
+
+    @staticmethod
+    def mod(x, y):
+        return x % y                       # floor modulo, as np.mod
+
+    @staticmethod
+    def clip(x, lo, hi):
+        return min(max(x, lo), hi)
+
+    @staticmethod
+    def project(x, lo, hi):
+        two_pi = 2.0 * math.pi
+        y = lo + (x - lo) % two_pi
+        if (hi - lo) >= two_pi - 1e-12 or y <= hi:
+            return y
+        return hi if y - hi <= lo + two_pi - y else lo
+
+    @staticmethod
+    def turn(y, x, scale):
+        return math.atan2(y, x) if x * x + y * y > 1e-24 * scale + 1e-300 else 0.0
+
+
+def _ccd_sweep(th, e, pivots, axes, target, lo, hi, full, damping, max_step, ops):
+    """One CCD sweep, from the last DOF to the first; updates ``th`` in place.
+
+    ``th`` is a list of the m angles, ``e`` and ``target`` the effector and target
+    as (x, y, z), ``pivots`` and ``axes`` (m, 3) of the sweep's start pose — a DOF
+    only moves what is distal to it, so the pivots and axes of the DOFs still to
+    be visited do not change. The entries are Python floats (one solve, ``ops =
+    _ScalarOps``) or arrays over a batch (``_ArrayOps``): the same arithmetic.
+    Returns the effector after the sweep.
+    """
+    ex, ey, ez = e
+    tx, ty, tz = target
+    two_pi = 2.0 * math.pi
+    for k in range(len(th) - 1, -1, -1):
+        px, py, pz = pivots[k]
+        ax, ay, az = axes[k]
+        ux, uy, uz = ex - px, ey - py, ez - pz
+        wx, wy, wz = tx - px, ty - py, tz - pz
+        vx, vy, vz = ay * uz - az * uy, az * ux - ax * uz, ax * uy - ay * ux    # a × u
+        au = ax * ux + ay * uy + az * uz
+        # ccd_step: a·(u × w) = (a × u)·w and u⊥·w⊥ = u·w − (a·u)(a·w)
+        y = vx * wx + vy * wy + vz * wz
+        x = ux * wx + uy * wy + uz * wz - au * (ax * wx + ay * wy + az * wz)
+        d = ops.turn(y, x, (ux * ux + uy * uy + uz * uz) * (wx * wx + wy * wy + wz * wz))
+        if damping != 1.0:
+            d = damping * d
+        if max_step is not None:
+            d = ops.clip(d, -max_step, max_step)
+        old = th[k]
+        if full[k]:
+            new = lo[k] + ops.mod(old + d - lo[k], two_pi)
+        else:
+            new = ops.project(old + d, lo[k], hi[k])
+        th[k] = new
+        d = new - old
+        # Rodrigues: e' = p + u cos d + (a × u) sin d + a (a·u)(1 − cos d)
+        c, s = ops.cos(d), ops.sin(d)
+        g = au * (1.0 - c)
+        ex = px + ux * c + vx * s + ax * g
+        ey = py + uy * c + vy * s + ay * g
+        ez = pz + uz * c + vz * s + az * g
+    return ex, ey, ez
+
+
+def _ccd_one(chain, th, t, tol, max_iter, damping, max_step, accelerate, limits):
+    """:func:`ccd` for one target on Python floats: angles (m,), iterations, history."""
+    lo, hi, full = limits
+    two_pi, pi = 2.0 * math.pi, math.pi
+    tt = t.tolist()
+    th = th.tolist()
+    C = chain._frames(np.array(th))
+    hist = []
+    omega = 1.0
+    it = 0
+    for sweep in range(max_iter + 1):
+        e = chain._effector(C).tolist()
+        err = math.sqrt((e[0] - tt[0]) ** 2 + (e[1] - tt[1]) ** 2 + (e[2] - tt[2]) ** 2)
+        hist.append(err)
+        if sweep == max_iter or not err > tol:
+            break
+        it += 1
+        piv, axs = chain._pivots_axes(C)
+        new = list(th)
+        e = _ccd_sweep(new, e, piv.tolist(), axs.tolist(), tt, lo, hi, full, damping,
+                       max_step, _ScalarOps)
+        if accelerate:
+            # the pattern move of the batch path, one DOF at a time
+            cand = []
+            for k in range(len(new)):
+                x = new[k] + omega * ((new[k] - th[k] + pi) % two_pi - pi)
+                cand.append(lo[k] + (x - lo[k]) % two_pi if full[k] else min(max(x, lo[k]), hi[k]))
+            Cc = chain._frames(np.array(cand))
+            ec = chain._effector(Cc).tolist()
+            dc = [a - b for a, b in zip(ec, tt, strict=True)]
+            ds = [a - b for a, b in zip(e, tt, strict=True)]
+            if (dc[0] * dc[0] + dc[1] * dc[1] + dc[2] * dc[2]
+                    < ds[0] * ds[0] + ds[1] * ds[1] + ds[2] * ds[2]):
+                th, C, omega = cand, Cc, min(2.0 * omega, 64.0)
+                continue
+            omega = 1.0
+        th = new
+        C = chain._frames(np.array(th))
+    return np.array(th), it, np.array(hist)
+
+
 def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_offset=None,
         root_transform=None, theta=None, tol=1e-4, max_iter=200, damping=1.0,
         max_step=None, accelerate=True) -> IKResult:
@@ -721,9 +895,13 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
     *one angle per step* (the lecture's "Změnit pouze jeden úhel v jednom kroku"):
     the angle that best turns the effector towards the target about that DOF's
     axis, scaled by ``damping``, capped at ``max_step`` and clamped into
-    ``[lower, upper]``. Only joints distal to a DOF move when it turns, so one
-    forward-kinematics pass per sweep suffices. Vectorised over a batch of targets;
-    solves that have converged stop changing.
+    ``[lower, upper]``; where the effector or the target lies on the DOF's axis
+    (as :func:`ccd_step`) the angle is left as it is. Only joints distal to a DOF
+    move when it turns, so one forward-kinematics pass per sweep suffices.
+    Vectorised over a batch of targets; solves that have converged stop changing.
+    A single target runs the same arithmetic on Python floats (numpy's fixed cost
+    per call would dominate a batch of one), so one call per target gives the
+    batch's iterations and angles (to rounding).
 
     Parameters
     ----------
@@ -769,72 +947,58 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
     t, th, lead = _batch(chain, target, theta)
     m = chain.n_dofs
     tf = t.reshape(-1, 3)
-    thf = th.reshape(tf.shape[0], m)
-    err = np.zeros(tf.shape[0])
-    iters = np.zeros(tf.shape[0], dtype=np.int64)
+    n_solves = tf.shape[0]
+    thf = th.reshape(n_solves, m)
+    err = np.zeros(n_solves)
+    iters = np.zeros(n_solves, dtype=np.int64)
     hist = []
-    idx = np.arange(tf.shape[0])           # the solves still running (compacted batch)
-    omega = np.ones(tf.shape[0])
+    idx = np.arange(n_solves)              # the solves still running (compacted batch)
+    omega = np.ones(n_solves)
     lo, hi = chain.lower, chain.upper
-    two_pi = 2.0 * np.pi
-    full = (hi - lo) >= two_pi - 1e-12
+    full = (hi - lo) >= 2.0 * np.pi - 1e-12
+    limits = (lo.tolist(), hi.tolist(), full.tolist())
+    if n_solves == 1:
+        # one solve: the sweeps run on Python floats (numpy's fixed cost per call
+        # would dominate a batch of one); the same arithmetic as the batch path
+        th1, it, hist = _ccd_one(chain, thf[0], tf[0], tol, max_iter, damping, max_step,
+                                 accelerate, limits)
+        return _result(chain, th1.reshape(lead + (m,)), t, np.reshape(it, lead),
+                       hist.reshape((-1,) + lead), tol, prob)
+    sub, tt = thf, tf
+    C = chain._frames(sub)
     for sweep in range(max_iter + 1):
-        sub = thf[idx]
-        f = chain.forward(sub)
-        e = f["effector"]
-        tt = tf[idx]
+        e = chain._effector(C)
         err[idx] = _norm(e - tt)
         hist.append(err.reshape(lead).copy())
         keep = err[idx] > tol
-        if sweep == max_iter or not np.any(keep):
+        if sweep == max_iter or not keep.any():
             break
-        if not np.all(keep):
-            idx, sub, e, tt = idx[keep], sub[keep], e[keep], tt[keep]
-            piv, axs = f["pivots"][keep], f["axes"][keep]
-        else:
-            piv, axs = f["pivots"], f["axes"]
+        if not keep.all():
+            idx, sub, e, tt, C = idx[keep], sub[keep], e[keep], tt[keep], C[keep]
         iters[idx] += 1
-        before = sub.copy()
-        # the same arithmetic as ccd_step and _rotate_about, on x, y, z component
-        # arrays: a sweep of small batches is bound by numpy's per-call cost
-        ex, ey, ez = e[:, 0], e[:, 1], e[:, 2]
-        tx, ty, tz = tt[:, 0], tt[:, 1], tt[:, 2]
-        for k in range(m - 1, -1, -1):
-            px, py, pz = piv[:, k, 0], piv[:, k, 1], piv[:, k, 2]
-            ax, ay, az = axs[:, k, 0], axs[:, k, 1], axs[:, k, 2]
-            ux, uy, uz = ex - px, ey - py, ez - pz
-            wx, wy, wz = tx - px, ty - py, tz - pz
-            au = ax * ux + ay * uy + az * uz
-            y = ax * (uy * wz - uz * wy) + ay * (uz * wx - ux * wz) + az * (ux * wy - uy * wx)
-            x = ux * wx + uy * wy + uz * wz - au * (ax * wx + ay * wy + az * wz)
-            d = np.arctan2(y, x)
-            if damping != 1.0:
-                d = damping * d
-            if max_step is not None:
-                d = np.clip(d, -max_step, max_step)
-            if full[k]:
-                new = lo[k] + np.mod(sub[:, k] + d - lo[k], two_pi)
-            else:
-                new = _project_angle(sub[:, k] + d, lo[k], hi[k])
-            d = new - sub[:, k]
-            sub[:, k] = new
-            c, s = np.cos(d), np.sin(d)
-            g = au * (1.0 - c)
-            ex = px + ux * c + (ay * uz - az * uy) * s + ax * g
-            ey = py + uy * c + (az * ux - ax * uz) * s + ay * g
-            ez = pz + uz * c + (ax * uy - ay * ux) * s + az * g
-        e = np.stack([ex, ey, ez], axis=-1)
+        piv, axs = chain._pivots_axes(C)
+        th_new = list(sub.T)
+        e = _ccd_sweep(th_new, e.T, piv.transpose(1, 2, 0), axs.transpose(1, 2, 0), tt.T,
+                       *limits, damping, max_step, _ArrayOps)
+        new = np.stack(th_new, axis=-1)
+        e = np.stack(e, axis=-1)
         if accelerate:
             # Hooke–Jeeves pattern move: near full extension CCD creeps in one
             # direction; try a longer step along this sweep's change and keep it
-            # only where it lowers the error
-            delta = np.mod(sub - before + np.pi, 2.0 * np.pi) - np.pi
+            # only where it lowers the error. Both poses' frames in one call.
+            delta = np.mod(new - sub + np.pi, 2.0 * np.pi) - np.pi
             w = omega[idx][:, None]
-            cand = _limit_angles(sub + w * delta, lo, hi)
-            ec = chain.forward(cand)["effector"]
+            cand = _limit_angles(new + w * delta, lo, hi)
+            nb = new.shape[0]
+            both = chain._frames(np.concatenate([new, cand]))
+            ec = chain._effector(both[nb:])
             better = _dot(ec - tt, ec - tt) < _dot(e - tt, e - tt)
-            sub = np.where(better[:, None], cand, sub)
+            sub = np.where(better[:, None], cand, new)
+            C = np.where(better[:, None, None, None], both[nb:], both[:nb])
             omega[idx] = np.where(better, np.minimum(2.0 * omega[idx], 64.0), 1.0)
+        else:
+            sub = new
+            C = chain._frames(sub)
         thf[idx] = sub
     th = thf.reshape(lead + (m,))
     iters = iters.reshape(lead)
@@ -907,14 +1071,19 @@ def dls(subject, target, *, target_rotation=None, pose=None, end=None, start=Non
     iters = np.zeros(lead, dtype=np.int64)
     hist = []
 
-    def evaluate(angles):
-        f = chain.forward(angles)
-        de = t - f["effector"]
-        w = None if G is None else _rotation_log(G @ np.swapaxes(f["effector_rotation"], -1, -2))
-        cost = _dot(de, de) + (0.0 if w is None else rotation_weight ** 2 * _dot(w, w))
-        return f, de, w, cost
+    eye = np.eye(rows)
+    H_end_rot = chain._H_end[:3, :3]
 
-    f, de, w, cost = evaluate(th)
+    def evaluate(angles):
+        C = chain._frames(angles)
+        eff = chain._effector(C)
+        de = t - eff
+        w = None if G is None else _rotation_log(
+            G @ np.swapaxes(C[..., -1, :3, :3] @ H_end_rot, -1, -2))
+        cost = _dot(de, de) + (0.0 if w is None else rotation_weight ** 2 * _dot(w, w))
+        return C, eff, de, w, cost
+
+    C, eff, de, w, cost = evaluate(th)
     rot_err = None
     for it in range(max_iter + 1):
         err = _norm(de)
@@ -923,19 +1092,20 @@ def dls(subject, target, *, target_rotation=None, pose=None, end=None, start=Non
         if G is not None:
             rot_err = _norm(w)
             active = active | (rot_err > rot_tol)
-        if it == max_iter or not np.any(active):
+        if it == max_iter or not active.any():
             break
         iters = iters + active
-        r = f["effector"][..., None, :] - f["pivots"]
-        J = np.cross(f["axes"], r)                     # (..., m, 3)
+        piv, axs = chain._pivots_axes(C)
+        # Jᵀ rows: a_k × (effector − pivot_k), (..., 3, m)
+        J = np.einsum("...kj,ijl,...kl->...ik", axs, _LEVI_CIVITA, eff[..., None, :] - piv)
         e = de
         n_e = _norm(e)[..., None]
         e = np.where(n_e > clamp, e * (clamp / np.maximum(n_e, 1e-300)), e)
         if G is not None:
-            J = np.concatenate([J, rotation_weight * f["axes"]], axis=-1)
+            J = np.concatenate([J, rotation_weight * np.swapaxes(axs, -1, -2)], axis=-2)
             e = np.concatenate([e, rotation_weight * w], axis=-1)
-        J = np.swapaxes(J, -1, -2)                     # (..., rows, m)
-        A = J @ np.swapaxes(J, -1, -2) + (lam ** 2)[..., None, None] * np.eye(rows)
+        # J is (..., rows, m)
+        A = J @ np.swapaxes(J, -1, -2) + (lam ** 2)[..., None, None] * eye
         y = np.linalg.solve(A, e[..., None])[..., 0]
         step = np.einsum("...ri,...r->...i", J, y)
         if rest_weight > 0:
@@ -949,13 +1119,19 @@ def dls(subject, target, *, target_rotation=None, pose=None, end=None, start=Non
         stalled = _norm(step) < 1e-12 * np.maximum(_norm(e), 1e-300)
         step = np.where(stalled[..., None], kick, step)
         cand = _limit_angles(th + step, chain.lower, chain.upper)
-        f2, de2, w2, cost2 = evaluate(cand)
+        C2, eff2, de2, w2, cost2 = evaluate(cand)
         # Levenberg–Marquardt acceptance: keep a step only if it lowers the error
         accept = active & (cost2 < cost)
+        if accept.ndim == 0:                    # one solve: no masking needed
+            if accept:
+                th, C, eff, de, w, cost = cand, C2, eff2, de2, w2, cost2
+                lam = np.maximum(0.5 * lam, damping)
+            else:
+                lam = np.minimum(4.0 * lam, 1e8)
+            continue
         th = np.where(accept[..., None], cand, th)
-        for key in f:
-            a = accept.reshape(accept.shape + (1,) * (f[key].ndim - accept.ndim))
-            f[key] = np.where(a, f2[key], f[key])
+        C = np.where(accept[..., None, None, None], C2, C)
+        eff = np.where(accept[..., None], eff2, eff)
         de = np.where(accept[..., None], de2, de)
         if G is not None:
             w = np.where(accept[..., None], w2, w)

@@ -177,6 +177,87 @@ def test_iterative_solvers_reach_the_benchmark_targets(solver):
     assert r.history.shape[1] == 100 and np.all(np.isfinite(r.history))
 
 
+def limited_ball_chain():
+    """Ball, Hinge and Ball joints with limits, rest rotations and an end offset."""
+    rest = np.stack([quat.to_matrix(quat.from_axis_angle(a, ang)) for a, ang in
+                     [((0, 0, 1), 0.3), ((1, 0, 0), -0.2), ((0, 1, 0), 1.0), ((0.6, 0.8, 0), 0.5)]])
+    return ik.Chain(np.array([[0.0, 0, 0], [0.3, 0.1, 0], [0.5, 0, 0.2], [0.4, 0, 0]]),
+                    [ik.Ball((-1, -0.5, -2), (1, 0.5, 2)), ik.Hinge((0, 1, 1), -0.3, 2.0),
+                     ik.Ball(), ik.Fixed()], rest=rest, end_offset=[0.1, 0.2, 0.0])
+
+
+def reference_forward(chain, theta):
+    """Joint by joint, DOF by DOF, with scipy-free Rodrigues matrices (one pose)."""
+    R, p = np.eye(3), np.zeros(3)
+    pos, piv, axes = [], [], []
+    for i in range(chain.n_joints):
+        p = p + R @ chain.offsets[i]
+        R = R @ chain.rest[i]
+        for k in np.flatnonzero(chain.dof_joint == i):
+            a = R @ chain.dof_axis[k]
+            piv.append(p)
+            axes.append(a)
+            R = quat.to_matrix(quat.from_axis_angle(a, theta[k])) @ R
+        pos.append(p)
+    return np.array(pos), np.array(piv), np.array(axes), p + R @ chain.end_offset, R
+
+
+def test_forward_matches_a_joint_by_joint_reference():
+    rng = np.random.default_rng(3)
+    for ch in (bench_chain(), limited_ball_chain()):
+        th = rng.uniform(-3, 3, (4, ch.n_dofs))
+        f = ch.forward(th)
+        for b in range(4):
+            pos, piv, axes, eff, R = reference_forward(ch, th[b])
+            assert np.allclose(f["positions"][b], pos, atol=1e-12)
+            assert np.allclose(f["pivots"][b], piv, atol=1e-12)
+            assert np.allclose(f["axes"][b], axes, atol=1e-12)
+            assert np.allclose(f["effector"][b], eff, atol=1e-12)
+            assert np.allclose(f["effector_rotation"][b], R, atol=1e-12)
+        one = ch.forward(th[1])                     # the 2-d path for one pose
+        assert all(np.allclose(one[k], f[k][1], atol=1e-14) for k in f)
+
+
+@pytest.mark.parametrize("kw", [dict(), dict(accelerate=False), dict(damping=0.6, max_step=0.2)])
+def test_ccd_one_call_per_target_equals_the_batch(kw):
+    # one target runs on Python floats, a batch on arrays: the same arithmetic
+    for ch, t in ((bench_chain(), reachable_targets(bench_chain(), 12, 5)),
+                  (bench_chain(1.0), reachable_targets(bench_chain(), 12, 4)),   # limits bite
+                  (limited_ball_chain(), np.random.default_rng(6).normal(size=(12, 3)))):
+        batch = ik.ccd(ch, t, tol=1e-4, max_iter=300, **kw)
+        for j in range(t.shape[0]):
+            one = ik.ccd(ch, t[j], tol=1e-4, max_iter=300, **kw)
+            assert one.iterations == batch.iterations[j]
+            assert one.history.shape == (batch.iterations[j] + 1,)
+            assert np.allclose(one.history, batch.history[: one.history.shape[0], j], atol=1e-9)
+            assert np.allclose(one.angles, batch.angles[j], atol=1e-7)
+            assert one.converged == batch.converged[j]
+
+
+def test_dls_one_call_per_target_equals_the_batch():
+    ch = limited_ball_chain()
+    f = ch.forward(np.random.default_rng(8).uniform(-0.5, 0.5, (6, ch.n_dofs)))
+    for G in (None, f["effector_rotation"]):
+        batch = ik.dls(ch, f["effector"], target_rotation=G, max_iter=300)
+        for j in range(6):
+            one = ik.dls(ch, f["effector"][j], max_iter=300,
+                         target_rotation=None if G is None else G[j])
+            assert one.iterations == batch.iterations[j]
+            assert np.allclose(one.angles, batch.angles[j], atol=1e-7)
+            assert one.converged == batch.converged[j]
+
+
+def test_ccd_leaves_a_dof_alone_when_the_effector_is_on_its_axis():
+    # the benchmark chain's last DOF turns about the last bone: it cannot move the
+    # effector, so CCD must not turn it by the angle of rounding noise
+    ch = bench_chain()
+    t = reachable_targets(ch, 20, 9)
+    start = np.full(ch.n_dofs, 0.25)
+    for r in (ik.ccd(ch, t, theta=start), ik.ccd(ch, t[3], theta=start)):
+        assert np.all(r.angles[..., -1] == 0.25)
+        assert np.all(r.converged)
+
+
 def test_fabrik_reaches_random_targets():
     offsets = np.array([[0, 0, 0]] + [[0, 0, 1.0]] * 4)
     ch = ik.Chain(offsets)

@@ -403,6 +403,10 @@ class Chain:
         s(self, "_H", H)
         s(self, "_H_joint", J)
         s(self, "_H_end", T)
+        s(self, "_axis_col", self.dof_axis[:, :, None])
+        # joints without DOFs after the last DOF may carry rest rotations
+        s(self, "_H_rot_identity", bool(np.all(H[:, :3, :3] == np.eye(3))
+                                        and np.all(T[:3, :3] == np.eye(3))))
 
     @property
     def n_joints(self) -> int:
@@ -445,8 +449,9 @@ class Chain:
             C = np.empty((m + 1, 4, 4))
             C[0] = np.eye(4)
             if m:
-                L = self._G + np.sin(theta)[:, None, None] * self._GK \
-                    + (1.0 - np.cos(theta))[:, None, None] * self._GK2
+                L = np.sin(theta)[:, None, None] * self._GK
+                L += self._G
+                L += (1.0 - np.cos(theta))[:, None, None] * self._GK2
                 for k in range(m):
                     np.dot(C[k], L[k], out=C[k + 1])
             return C
@@ -454,8 +459,9 @@ class Chain:
         C = np.empty(lead + (m + 1, 4, 4))
         C[..., 0, :, :] = np.eye(4)
         if m:
-            L = self._G + np.sin(theta)[..., None, None] * self._GK \
-                + (1.0 - np.cos(theta))[..., None, None] * self._GK2
+            L = np.sin(theta)[..., None, None] * self._GK          # in place: large batches
+            L += self._G
+            L += (1.0 - np.cos(theta))[..., None, None] * self._GK2
             for k in range(m):
                 np.matmul(C[..., k, :, :], L[..., k, :, :], out=C[..., k + 1, :, :])
         return C
@@ -466,8 +472,7 @@ class Chain:
 
     def _pivots_axes(self, C):
         """DOF pivots and axes (..., m, 3) in the base frame from the DOF frames."""
-        return C[..., 1:, :3, 3], np.einsum("...kij,kj->...ki", C[..., 1:, :3, :3],
-                                            self.dof_axis)
+        return C[..., 1:, :3, 3], (C[..., 1:, :3, :3] @ self._axis_col)[..., 0]
 
     def forward(self, theta):
         """Forward kinematics of the chain.
@@ -486,11 +491,14 @@ class Chain:
         """
         theta = np.asarray(theta, dtype=float)
         C = self._frames(theta)
-        F = C[..., self._H_joint, :, :] @ self._H
-        E = C[..., -1, :, :] @ self._H_end
+        CJ = C[..., self._H_joint, :3, :]                       # (..., n, 3, 4)
+        pos = np.einsum("...nij,nj->...ni", CJ, self._H[:, :, 3])
+        rots = CJ[..., :3] if self._H_rot_identity else CJ[..., :3] @ self._H[:, :3, :3]
+        E = C[..., -1, :3, :]
+        eff_rot = E[..., :3] if self._H_rot_identity else E[..., :3] @ self._H_end[:3, :3]
         piv, axes = self._pivots_axes(C)
-        return {"positions": F[..., :3, 3], "rotations": F[..., :3, :3], "pivots": piv,
-                "axes": axes, "effector": E[..., :3, 3], "effector_rotation": E[..., :3, :3]}
+        return {"positions": pos, "rotations": rots, "pivots": piv, "axes": axes,
+                "effector": E @ self._H_end[:, 3], "effector_rotation": eff_rot}
 
 
 def chain_positions(chain: Chain, theta) -> np.ndarray:
@@ -714,8 +722,9 @@ def _check_iter(max_iter, tol):
         raise ValueError(f"tol: expected a finite value >= 0, got {tol!r}")
 
 
-def _result(chain, th, t, iters, hist, tol, prob, rot_err=None, rot_tol=None):
-    f = chain.forward(th)
+def _result(chain, th, t, iters, hist, tol, prob, rot_err=None, rot_tol=None, f=None):
+    if f is None:
+        f = chain.forward(th)
     err = _norm(f["effector"] - t)
     conv = err <= tol
     if rot_err is not None:
@@ -1073,6 +1082,8 @@ def dls(subject, target, *, target_rotation=None, pose=None, end=None, start=Non
 
     eye = np.eye(rows)
     H_end_rot = chain._H_end[:3, :3]
+    lo, hi = chain.lower, chain.upper
+    full = (hi - lo) >= 2.0 * np.pi - 1e-12              # as _limit_angles
 
     def evaluate(angles):
         C = chain._frames(angles)
@@ -1098,9 +1109,8 @@ def dls(subject, target, *, target_rotation=None, pose=None, end=None, start=Non
         piv, axs = chain._pivots_axes(C)
         # Jᵀ rows: a_k × (effector − pivot_k), (..., 3, m)
         J = np.einsum("...kj,ijl,...kl->...ik", axs, _LEVI_CIVITA, eff[..., None, :] - piv)
-        e = de
-        n_e = _norm(e)[..., None]
-        e = np.where(n_e > clamp, e * (clamp / np.maximum(n_e, 1e-300)), e)
+        # Buss's clamp of the error vector to length `clamp`
+        e = de * np.minimum(clamp / np.maximum(err, 1e-300), 1.0)[..., None]
         if G is not None:
             J = np.concatenate([J, rotation_weight * np.swapaxes(axs, -1, -2)], axis=-2)
             e = np.concatenate([e, rotation_weight * w], axis=-1)
@@ -1118,7 +1128,8 @@ def dls(subject, target, *, target_rotation=None, pose=None, end=None, start=Non
         # chain and the target behind it): no first-order step exists; try a nudge
         stalled = _norm(step) < 1e-12 * np.maximum(_norm(e), 1e-300)
         step = np.where(stalled[..., None], kick, step)
-        cand = _limit_angles(th + step, chain.lower, chain.upper)
+        x = th + step
+        cand = np.where(full, lo + np.mod(x - lo, 2.0 * np.pi), np.clip(x, lo, hi))
         C2, eff2, de2, w2, cost2 = evaluate(cand)
         # Levenberg–Marquardt acceptance: keep a step only if it lowers the error
         accept = active & (cost2 < cost)
@@ -1617,11 +1628,11 @@ def arm7(subject, target, target_rotation=None, *, swivel=0.0, pole=None, pose=N
     th = _arm7_candidates(chain, t, G, phi_sel[..., None], pole, th_prev)[..., 0, :]
     th = np.clip(th, chain.lower, chain.upper)
     rot_err = None
+    f = chain.forward(th)
     if G is not None:
-        f = chain.forward(th)
         rot_err = _rotation_angle(np.swapaxes(f["effector_rotation"], -1, -2) @ G)
-    res = _result(chain, th, t, np.zeros(lead, dtype=np.int64),
-                  [_norm(chain.forward(th_prev)["effector"] - t)], tol, prob, rot_err, rot_tol)
-    res.history = np.concatenate([res.history, _norm(chain.forward(th)["effector"] - t)[None]])
+    hist = [_norm(chain._effector(chain._frames(th_prev)) - t), _norm(f["effector"] - t)]
+    res = _result(chain, th, t, np.zeros(lead, dtype=np.int64), hist, tol, prob, rot_err,
+                  rot_tol, f)
     res.swivel = phi_sel
     return res

@@ -7,7 +7,12 @@ per solver: the success rate at 1e-4, the median and max iterations, the mean
 time per solve and the ratio to ikpy (ikpy time / ours, so > 1 means faster).
 
 animlib's iterative solvers are vectorised over targets, so two timings are
-shown: all 100 targets in one call (divided by 100) and one call per target.
+shown: all 100 targets in one call (divided by 100) and one call per target
+(the path a game loop takes: for one target CCD sweeps on Python floats and
+the chain's FK uses 2-d products, as numpy's fixed cost per call would
+dominate a batch of one). Both are timed once, like ikpy. The last lines say
+whether issue 8's target holds in this run: CCD and DLS reach >= 99 % of the
+targets and are >= 10x faster per solve than ikpy, batched and one by one.
 ikpy counts chain evaluations, not iterations (scipy's least_squares does not
 report iterations); they are printed in the iterations columns for reference.
 
@@ -107,13 +112,18 @@ def main() -> None:
                  np.median(res.iterations), res.iterations.max(), tb / N, None, "batched"))
     for name, fn, kw in solvers:
         tb, res = timed(lambda fn=fn, kw=kw: fn(chain, targets, theta=zero, tol=TOL, **kw), 3)
-        ts, _ = timed(lambda fn=fn, kw=kw: [fn(chain, t, theta=zero, tol=TOL, **kw)
-                                            for t in targets])
+        ts, singles = timed(lambda fn=fn, kw=kw: [fn(chain, t, theta=zero, tol=TOL, **kw)
+                                                  for t in targets])
         assert np.all(ik.limit_violation(chain, res.angles) == 0)
+        ok1 = np.array([r.converged for r in singles])
+        it1 = np.array([r.iterations for r in singles])
+        assert all(np.all(ik.limit_violation(chain, r.angles) == 0) for r in singles)
         rows.append((f"animlib {name}, batched", res.converged.mean(), np.median(res.iterations),
                      res.iterations.max(), tb / N, None, "sweeps" if name == "ccd" else "steps"))
-        rows.append((f"animlib {name}, one call per target", res.converged.mean(),
-                     np.median(res.iterations), res.iterations.max(), ts / N, None, ""))
+        rows.append((f"animlib {name}, one call per target", ok1.mean(), np.median(it1),
+                     it1.max(), ts / N, None,
+                     "same iterations as batched" if np.array_equal(it1, res.iterations)
+                     else "iterations differ from batched"))
 
     # FABRIK solves positions of ball joints: same links, unconstrained (not the same problem)
     ball = ik.Chain(np.array([[0.0, 0.0, 0.0]] + [[0.0, 0.0, 1.0]] * 6))
@@ -129,6 +139,13 @@ def main() -> None:
         ratio = "" if ref is None else f"{ref / dt:8.1f}"
         print(f"{name:40s} {100 * ok:7.0f}% {med:7.0f} {mx:7.0f} {1e3 * dt:9.3f} {ratio:>8s}"
               + (f"   ({unit})" if unit else ""))
+
+    if ref is not None:
+        for name, ok, _, _, dt, _, _ in rows:
+            if name.startswith(("animlib ccd,", "animlib dls,")):
+                met = ok >= 0.99 and ref / dt >= 10.0
+                print(f"issue 8 target (>= 99 %, >= 10x ikpy) {name[8:]:28s} "
+                      f"{'met' if met else 'NOT met'}")
 
     # two-bone: 10⁵ limbs in one vectorised call
     n = 100_000

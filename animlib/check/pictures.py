@@ -94,6 +94,21 @@ def _short(label: str, n: int = 38) -> str:
     return label if len(label) <= n else label[: n - 1] + "…"
 
 
+def _mark_worst(ax, rec, worst, err, x, y) -> None:
+    """Ring the largest error of the worst failing case (NaN and inf count as largest)."""
+    if rec is worst and not rec.ok and len(err):
+        k = int(np.nanargmax(np.where(np.isfinite(err), err, np.inf)))
+        ax.scatter([x[k]], [y[k]], s=180, facecolors="none",
+                   edgecolors="red", linewidths=2, zorder=3, label="worst")
+
+
+def _panel_title(ax, rec) -> None:
+    """✓/✗, the sub-test and the case, green or red."""
+    mark = "✓" if rec.ok else "✗"
+    ax.set_title(f"{mark} {_short(rec.subtest, 30)}\n{_short(rec.case.label)}",
+                 fontsize=8, color="#1a7f37" if rec.ok else "#cf222e")
+
+
 def series(extract: Callable, *, xlabel: str, ylabel: str, title: str = "",
            n: int = 4, usable: Callable | None = None,
            errors: Callable | None = None) -> Callable:
@@ -130,13 +145,8 @@ def series(extract: Callable, *, xlabel: str, ylabel: str, title: str = "",
             cols = [error_colour(float(e), max(tol, 1e-300)) for e in err]
             ax.scatter(x, y_out, c=cols, s=22, edgecolors="k", linewidths=0.4,
                        label="yours", zorder=2)
-            if rec is worst and not rec.ok and len(err):
-                k = int(np.nanargmax(np.where(np.isfinite(err), err, np.inf)))
-                ax.scatter([x[k]], [y_out[k]], s=180, facecolors="none",
-                           edgecolors="red", linewidths=2, zorder=3, label="worst")
-            mark = "✓" if rec.ok else "✗"
-            ax.set_title(f"{mark} {_short(rec.subtest, 30)}\n{_short(rec.case.label)}",
-                         fontsize=8, color="#1a7f37" if rec.ok else "#cf222e")
+            _mark_worst(ax, rec, worst, err, x, y_out)
+            _panel_title(ax, rec)
             ax.set_xlabel(xlabel, fontsize=8)
             ax.tick_params(labelsize=7)
         axs[0].set_ylabel(ylabel, fontsize=8)
@@ -171,15 +181,10 @@ def points_2d(extract: Callable, *, title: str = "", n: int = 4,
             cols = [error_colour(float(e), max(tol, 1e-300)) for e in err]
             ax.scatter(out_xy[:, 0], out_xy[:, 1], c=cols, s=18, edgecolors="k",
                        linewidths=0.4, label="yours", zorder=2)
-            if rec is worst and not rec.ok and len(err):
-                k = int(np.argmax(np.where(np.isfinite(err), err, np.inf)))
-                ax.scatter(out_xy[k, 0], out_xy[k, 1], s=180, facecolors="none",
-                           edgecolors="red", linewidths=2, zorder=3, label="worst")
+            _mark_worst(ax, rec, worst, err, out_xy[:, 0], out_xy[:, 1])
             if equal:
                 ax.set_aspect("equal", adjustable="datalim")
-            ax.set_title(f"{'✓' if rec.ok else '✗'} {_short(rec.subtest, 30)}\n"
-                         f"{_short(rec.case.label)}", fontsize=8,
-                         color="#1a7f37" if rec.ok else "#cf222e")
+            _panel_title(ax, rec)
             ax.tick_params(labelsize=7)
         axs[0].legend(fontsize=7, loc="best")
         if title:

@@ -1,4 +1,5 @@
-# Conda environment for students and teachers:
+# Conda environment for students and teachers: everything (the core, the extras lessons, dev and
+# bench of pyproject.toml):
 #   conda env create -f environment.yml && conda activate animlib && jupyter lab notebooks/00_index.ipynb
 # Keep it in step with pyproject.toml: tests/test_environment.py fails when the two drift apart
 # (same packages, same lower bounds). pyvista[jupyter] is listed as pyvista plus its jupyter extra's
@@ -11,6 +12,8 @@ dependencies:
   - pip
   - numpy>=1.24
   - scipy>=1.11
+  - pygltflib>=1.16
+  # lessons
   - matplotlib>=3.7
   - pyvista>=0.43
   - trame
@@ -23,7 +26,6 @@ dependencies:
   - nbformat>=5.9
   - nbconvert>=7
   - nbclient>=0.8
-  - pygltflib>=1.16
   # dev
   - pytest>=8
   - hypothesis>=6.90
@@ -31,6 +33,7 @@ dependencies:
   - pyyaml>=6
   - playwright>=1.40
   - pytest-xdist>=3.5
+  - setuptools>=77
   # bench
   - quaternion>=2023.0        # numpy-quaternion on PyPI
   - pytransform3d>=3.4

@@ -13,6 +13,7 @@ __all__ = [
     "as_float_array",
     "check_finite",
     "check_unit",
+    "check_tree",
     "first_bad_index",
     "UNIT_TOLERANCE",
 ]
@@ -94,3 +95,96 @@ def check_unit(q: np.ndarray, name: str, tol: float = UNIT_TOLERANCE) -> None:
             f"{name}: quaternion at index {_fmt_index(idx)} is not unit "
             f"(norm {norm:.9g}, tolerance {tol:g})"
         )
+
+
+def check_tree(names, parents) -> tuple[tuple, np.ndarray, dict]:
+    """Check a joint hierarchy given as names and parent indices (topological order).
+
+    Parameters
+    ----------
+    names : sequence of str, length J
+        Unique, non-empty names.
+    parents : sequence of int, length J
+        ``parents[0] == -1`` (the single root) and ``parents[j] < j`` otherwise.
+
+    Returns
+    -------
+    names : tuple of str
+    parents : ndarray of int64, shape (J,)
+    index : dict
+        Name → index.
+
+    Raises
+    ------
+    ValueError
+        On duplicate or non-string names, lengths that differ, no root or
+        several roots, a parent index out of range, a cycle (named joint by
+        joint), or a parent stored after its child.
+    """
+    names = tuple(names)
+    for j, n in enumerate(names):
+        if not isinstance(n, str) or not n:
+            raise ValueError(f"names: element [{j}] is {n!r}, expected a non-empty str")
+    seen: dict[str, int] = {}
+    for j, n in enumerate(names):
+        if n in seen:
+            raise ValueError(f"names: duplicate name {n!r} at [{seen[n]}] and [{j}]")
+        seen[n] = j
+    try:
+        p_raw = np.asarray(parents)
+        if p_raw.dtype.kind == "f" and np.any(p_raw != np.round(p_raw)):
+            raise TypeError
+        p = p_raw.astype(np.int64)
+    except (TypeError, ValueError):
+        raise ValueError(f"parents: expected a sequence of integers, got {parents!r}") from None
+    if p.ndim != 1 or len(p) != len(names):
+        raise ValueError(f"parents: expected shape ({len(names)},) to match names, "
+                         f"got {p.shape}")
+    J = len(names)
+    if J == 0:
+        raise ValueError("names: a skeleton needs at least one joint")
+    roots = np.flatnonzero(p < 0)
+    if len(roots) == 0:
+        raise ValueError("parents: no root (no element equal to -1); "
+                         f"joint 0 {names[0]!r} has parent {int(p[0])}")
+    if np.any(p < -1):
+        j = int(np.flatnonzero(p < -1)[0])
+        raise ValueError(f"parents: element [{j}] ({names[j]!r}) is {int(p[j])}; "
+                         "only the root may be negative (-1)")
+    if len(roots) > 1:
+        raise ValueError(f"parents: {len(roots)} roots at indices {roots.tolist()}; "
+                         "exactly one joint may have parent -1")
+    if roots[0] != 0:
+        raise ValueError(f"parents: the root must be joint 0, found root at [{int(roots[0])}] "
+                         f"({names[int(roots[0])]!r})")
+    if np.any(p >= J):
+        j = int(np.flatnonzero(p >= J)[0])
+        raise ValueError(f"parents: element [{j}] ({names[j]!r}) is {int(p[j])}, "
+                         f"out of range for {J} joints")
+    bad = np.flatnonzero(p >= np.arange(J))
+    if len(bad):
+        j = int(bad[0])
+        cycle = _find_cycle(p, j)
+        if cycle is not None:
+            path = " -> ".join(f"{names[c]!r}[{c}]" for c in cycle)
+            raise ValueError(f"parents: cycle {path}")
+        raise ValueError(
+            f"parents: joint [{j}] ({names[j]!r}) has parent [{int(p[j])}] "
+            f"({names[int(p[j])]!r}) stored after it; joints must be in topological "
+            "order (parent index < child index)"
+        )
+    return names, p, seen
+
+
+def _find_cycle(p: np.ndarray, j: int) -> list | None:
+    """Follow parents from ``j``; return the joints of a cycle if one is met."""
+    seen: dict[int, int] = {}
+    path = []
+    k = j
+    while k >= 0 and k not in seen:
+        seen[k] = len(path)
+        path.append(k)
+        k = int(p[k])
+    if k < 0:
+        return None
+    return path[seen[k]:] + [k]

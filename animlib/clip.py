@@ -41,34 +41,10 @@ from animlib._validate import as_float_array, check_unit
 from animlib.curves import hermite_basis
 from animlib.skeleton import Pose, Skeleton
 
-__all__ = ["Track", "JointChannel", "Clip", "INTERPOLATIONS", "align_signs"]
+__all__ = ["Track", "JointChannel", "Clip", "INTERPOLATIONS"]
 
 INTERPOLATIONS = ("step", "linear", "slerp", "nlerp", "cubic", "hermite")
 TARGETS = ("rotation", "translation", "scale")
-
-
-def align_signs(q, axis: int = 0) -> np.ndarray:
-    """Flip quaternions along ``axis`` so consecutive ones lie in one hemisphere.
-
-    Each quaternion is replaced by ``±q`` such that its dot product with its
-    predecessor is non-negative (q and −q are the same rotation). Vectorised: the
-    flips are a cumulative parity of the sign changes.
-
-    Parameters
-    ----------
-    q : array_like, shape (..., 4)
-    axis : int
-        The time axis (not the last one).
-    """
-    q = as_float_array(q, "q", trailing=(4,))
-    if q.ndim < 2:
-        return q.copy()
-    q = np.moveaxis(q, axis, 0)
-    d = np.einsum("...i,...i->...", q[1:], q[:-1])
-    flip = np.concatenate([np.zeros((1,) + d.shape[1:], dtype=bool), d < 0])
-    parity = np.cumsum(flip, axis=0) % 2 == 1
-    out = np.where(parity[..., None], -q, q)
-    return np.moveaxis(out, 0, axis)
 
 
 class Track:
@@ -133,7 +109,7 @@ class Track:
         self.cyclic = bool(cyclic)
         self.interpolation = interpolation
         if self.rotation and interpolation in ("cubic", "hermite") and shortest:
-            v = align_signs(v, axis=0)
+            v = quat.align_signs(v, axis=0)
         self.values = v
         self.in_tangents = self.out_tangents = None
         if interpolation == "hermite":
@@ -208,6 +184,10 @@ class Track:
         Returns
         -------
         ndarray, shape (*t.shape, *item_shape)
+
+        See Also
+        --------
+        Clip.sample : every channel of a clip.
         """
         t = as_float_array(t, "t")
         times, v = self.times, self.values
@@ -339,7 +319,17 @@ class Clip:
                 f"meta {sorted(self.meta)}, {self.duration:g} s{', loop' if self.loop else ''})")
 
     def animated(self, target: str) -> np.ndarray:
-        """Indices of the joints whose ``target`` is animated."""
+        """Indices of the joints whose ``target`` is animated.
+
+        Parameters
+        ----------
+        target : {"scale", "rotation", "translation"}
+
+        Returns
+        -------
+        ndarray of int, shape (A,)
+            Sorted joint indices.
+        """
         m = np.zeros(self.n_joints, dtype=bool)
         for ch in self.channels:
             if ch.target == target:
@@ -368,6 +358,10 @@ class Clip:
         -------
         Pose
             Frame shape ``t.shape``.
+
+        See Also
+        --------
+        sample_phase, to_dense, sample_meta
         """
         t = self._time(t)
         if base is None:
@@ -388,18 +382,66 @@ class Clip:
         return Pose(out["scale"], out["rotation"], out["translation"])
 
     def sample_phase(self, phase, base=None) -> Pose:
-        """The pose at normalised time ``phase`` (0 … 1 is the whole clip)."""
+        """The pose at normalised time ``phase`` (0 … 1 is the whole clip).
+
+        Parameters
+        ----------
+        phase : array_like, shape (...)
+            Normalised time; ``phase · duration`` seconds.
+        base : Pose or Skeleton, optional
+            As :meth:`sample`.
+
+        Returns
+        -------
+        Pose
+            Frame shape ``phase.shape``.
+
+        See Also
+        --------
+        sample
+        """
         return self.sample(as_float_array(phase, "phase") * self.duration, base)
 
     def sample_meta(self, name: str, t) -> np.ndarray:
-        """Values of metachannel ``name`` at times ``t``: shape ``(*t.shape, *item_shape)``."""
+        """Values of metachannel ``name`` at times ``t``: shape ``(*t.shape, *item_shape)``.
+
+        Parameters
+        ----------
+        name : str
+            A metachannel of :attr:`meta`.
+        t : array_like, shape (...)
+            Seconds (wrapped for a looping clip).
+
+        Returns
+        -------
+        ndarray, shape (*t.shape, *item_shape)
+
+        See Also
+        --------
+        sample
+        """
         if name not in self.meta:
             raise ValueError(f"name: no metachannel {name!r}; the clip has {sorted(self.meta)}")
         return self.meta[name].sample(self._time(t))
 
     def times(self, fps: float) -> np.ndarray:
         """Sample times ``0, 1/fps, …`` covering the clip (``duration`` included
-        unless the clip loops, where it equals time 0)."""
+        unless the clip loops, where it equals time 0).
+
+        Parameters
+        ----------
+        fps : float
+            Positive frame rate.
+
+        Returns
+        -------
+        ndarray, shape (F,)
+            Seconds.
+
+        See Also
+        --------
+        to_dense
+        """
         fps = float(fps)
         if not np.isfinite(fps) or fps <= 0:
             raise ValueError(f"fps: expected a positive frame rate, got {fps!r}")
@@ -410,7 +452,23 @@ class Clip:
         return t
 
     def to_dense(self, fps: float, base=None) -> tuple[np.ndarray, Pose]:
-        """Sample the clip at a fixed frame rate: ``(times (F,), Pose (F, J))``."""
+        """Sample the clip at a fixed frame rate: ``(times (F,), Pose (F, J))``.
+
+        Parameters
+        ----------
+        fps : float
+        base : Pose or Skeleton, optional
+            As :meth:`sample`.
+
+        Returns
+        -------
+        times : ndarray, shape (F,)
+        pose : Pose, frame shape (F,)
+
+        See Also
+        --------
+        from_dense : the inverse (one key per frame).
+        """
         t = self.times(fps)
         return t, self.sample(t, base)
 
@@ -435,6 +493,14 @@ class Clip:
         loop : bool
             If true the last frame should equal the first (a closed cycle) and
             ``duration`` defaults to the last time.
+
+        Returns
+        -------
+        Clip
+
+        See Also
+        --------
+        to_dense, animlib.motion.Motion.clip
         """
         if not isinstance(pose, Pose) or len(pose.shape) != 1:
             raise ValueError("pose: expected a Pose with one frame axis (F, J)")
@@ -450,7 +516,7 @@ class Clip:
                 raise ValueError(f"targets: {target!r} is not one of {TARGETS}")
             vals = getattr(pose, target)
             if target == "rotation":
-                tr = Track(times, align_signs(vals, axis=0), rotation_interpolation,
+                tr = Track(times, quat.align_signs(vals, axis=0), rotation_interpolation,
                            rotation=True, cyclic=loop)
             else:
                 tr = Track(times, vals, interpolation, cyclic=loop)

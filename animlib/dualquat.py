@@ -57,13 +57,22 @@ def _dq(x, name="dq"):
     return as_float_array(x, name, trailing=(8,))
 
 
-def _hamilton(p, q):
-    # Thin alias so the kernels read like the formulas.
-    return quat.mul(p, q)
-
-
 def identity(shape=()) -> np.ndarray:
-    """Identity dual quaternions ``(1,0,0,0, 0,0,0,0)`` of shape ``shape + (8,)``."""
+    """Identity dual quaternions ``(1,0,0,0, 0,0,0,0)`` (no rotation, no translation).
+
+    Parameters
+    ----------
+    shape : int or tuple of int
+        Leading shape.
+
+    Returns
+    -------
+    ndarray, shape (*shape, 8)
+
+    See Also
+    --------
+    animlib.quaternion.identity
+    """
     shape = (shape,) if np.isscalar(shape) else tuple(shape)
     out = np.zeros(shape + (8,))
     out[..., 0] = 1.0
@@ -71,12 +80,41 @@ def identity(shape=()) -> np.ndarray:
 
 
 def real(dq) -> np.ndarray:
-    """Real part ``(..., 4)`` (the rotation quaternion of a unit dual quaternion)."""
+    """Real part: the rotation quaternion of a unit dual quaternion.
+
+    Parameters
+    ----------
+    dq : array_like, shape (..., 8)
+        Dual quaternions ``[q_r, q_d]``.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        ``q_r`` (a view of the validated array).
+
+    See Also
+    --------
+    dual, to_rotation_translation
+    """
     return _dq(dq)[..., :4]
 
 
 def dual(dq) -> np.ndarray:
-    """Dual part ``(..., 4)``."""
+    """Dual part ``q_d`` (for a unit dual quaternion ``½ (0, t) q_r``).
+
+    Parameters
+    ----------
+    dq : array_like, shape (..., 8)
+        Dual quaternions ``[q_r, q_d]``.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+
+    See Also
+    --------
+    real, to_rotation_translation
+    """
     return _dq(dq)[..., 4:]
 
 
@@ -99,6 +137,10 @@ def from_rotation_translation(q, t) -> np.ndarray:
     -------
     ndarray, shape (..., 8)
         ``[q, ½ (0, t) q]``.
+
+    See Also
+    --------
+    to_rotation_translation, from_matrix
     """
     q = as_float_array(q, "q", trailing=(4,))
     t = as_float_array(t, "t", trailing=(3,))
@@ -106,28 +148,54 @@ def from_rotation_translation(q, t) -> np.ndarray:
     if np.any(n < _EPS):
         raise ValueError("q: zero quaternion cannot be a rotation")
     q = q / n
-    d = 0.5 * _hamilton(_pure(t), q)
+    d = 0.5 * quat.mul(_pure(t), q)
     q, d = np.broadcast_arrays(q, d)
     return np.concatenate([q, d], axis=-1)
 
 
 def to_rotation_translation(dq) -> tuple[np.ndarray, np.ndarray]:
-    """Rotation ``(..., 4)`` and translation ``(..., 3)`` of a dual quaternion.
+    """Rotation and translation of dual quaternions (inverse of :func:`from_rotation_translation`).
 
-    The input is normalised first (:func:`normalize`), so any non-zero real part
-    is accepted.
+    Parameters
+    ----------
+    dq : array_like, shape (..., 8)
+        Dual quaternions; normalised first (:func:`normalize`), so any non-zero
+        real part is accepted.
+
+    Returns
+    -------
+    q : ndarray, shape (..., 4)
+        Unit rotation quaternions.
+    t : ndarray, shape (..., 3)
+        Translations ``2 vec(q_d q_r*)``.
+
+    See Also
+    --------
+    from_rotation_translation, to_matrix
     """
     dq = normalize(dq)
     r, d = dq[..., :4], dq[..., 4:]
-    t = 2.0 * _hamilton(d, quat.conj(r))[..., 1:]
+    t = 2.0 * quat.mul(d, quat.conj(r))[..., 1:]
     return r, t
 
 
 def from_matrix(m) -> np.ndarray:
-    """Dual quaternion of a rigid 4×4 transform ``(..., 4, 4)`` (column vectors).
+    """Dual quaternions of rigid 4×4 transforms (column vectors).
 
-    The 3×3 block must be a rotation; use the skinning module's two-phase
-    decomposition for matrices that also scale.
+    Parameters
+    ----------
+    m : array_like, shape (..., 4, 4)
+        Rigid transforms; the 3×3 block must be a rotation (use the skinning
+        module's two-phase decomposition for matrices that also scale).
+
+    Returns
+    -------
+    ndarray, shape (..., 8)
+        Unit dual quaternions.
+
+    See Also
+    --------
+    to_matrix, from_rotation_translation
     """
     m = as_float_array(m, "m", trailing=(4, 4))
     q = quat.from_matrix(m[..., :3, :3])
@@ -135,7 +203,22 @@ def from_matrix(m) -> np.ndarray:
 
 
 def to_matrix(dq) -> np.ndarray:
-    """Rigid 4×4 transform ``(..., 4, 4)`` of a dual quaternion (normalised first)."""
+    """Rigid 4×4 transforms of dual quaternions (normalised first).
+
+    Parameters
+    ----------
+    dq : array_like, shape (..., 8)
+        Dual quaternions with non-zero real part.
+
+    Returns
+    -------
+    ndarray, shape (..., 4, 4)
+        ``[[R, t], [0, 1]]`` acting on column vectors.
+
+    See Also
+    --------
+    from_matrix, to_rotation_translation
+    """
     r, t = to_rotation_translation(dq)
     out = np.zeros(r.shape[:-1] + (4, 4))
     out[..., :3, :3] = quat.to_matrix(r)
@@ -147,13 +230,27 @@ def to_matrix(dq) -> np.ndarray:
 def mul(a, b) -> np.ndarray:
     """Dual-quaternion product ``a b = a_r b_r + ε (a_r b_d + a_d b_r)``.
 
-    As a transform, ``b`` is applied first, then ``a``.
+    As a transform, ``b`` is applied first, then ``a``. The quaternion products
+    are :func:`animlib.quaternion.mul`.
+
+    Parameters
+    ----------
+    a, b : array_like, shape (..., 8)
+        Dual quaternions; leading axes broadcast.
+
+    Returns
+    -------
+    ndarray, shape (..., 8)
+
+    See Also
+    --------
+    inv, animlib.quaternion.mul
     """
     a = _dq(a, "a")
     b = _dq(b, "b")
     ar, ad, br, bd = a[..., :4], a[..., 4:], b[..., :4], b[..., 4:]
-    r = _hamilton(ar, br)
-    d = _hamilton(ar, bd) + _hamilton(ad, br)
+    r = quat.mul(ar, br)
+    d = quat.mul(ar, bd) + quat.mul(ad, br)
     return np.concatenate([r, d], axis=-1)
 
 
@@ -161,6 +258,18 @@ def conj(dq) -> np.ndarray:
     """Quaternion conjugate of both parts, ``q_r* + ε q_d*``.
 
     For a unit dual quaternion this is the inverse transform.
+
+    Parameters
+    ----------
+    dq : array_like, shape (..., 8)
+
+    Returns
+    -------
+    ndarray, shape (..., 8)
+
+    See Also
+    --------
+    dual_conj, full_conj, inv
     """
     dq = _dq(dq)
     out = dq.copy()
@@ -170,7 +279,20 @@ def conj(dq) -> np.ndarray:
 
 
 def dual_conj(dq) -> np.ndarray:
-    """Dual-number conjugate ``q_r - ε q_d``."""
+    """Dual-number conjugate ``q_r - ε q_d``.
+
+    Parameters
+    ----------
+    dq : array_like, shape (..., 8)
+
+    Returns
+    -------
+    ndarray, shape (..., 8)
+
+    See Also
+    --------
+    conj, full_conj
+    """
     dq = _dq(dq)
     out = dq.copy()
     out[..., 4:] *= -1.0
@@ -178,19 +300,52 @@ def dual_conj(dq) -> np.ndarray:
 
 
 def full_conj(dq) -> np.ndarray:
-    """Both conjugates, ``q_r* - ε q_d*``; ``q̂ (0 + ε v) q̂⁺`` moves a point."""
+    """Both conjugates, ``q̂⁺ = q_r* - ε q_d*``; ``q̂ (1 + ε v) q̂⁺`` moves a point.
+
+    Parameters
+    ----------
+    dq : array_like, shape (..., 8)
+
+    Returns
+    -------
+    ndarray, shape (..., 8)
+
+    See Also
+    --------
+    conj, dual_conj, transform_point
+    """
     return dual_conj(conj(dq))
 
 
 def inv(dq) -> np.ndarray:
-    """Inverse ``q̂⁻¹`` with ``q̂ q̂⁻¹ = 1`` (any dual quaternion with non-zero real part)."""
+    """Inverse ``q̂⁻¹`` with ``q̂ q̂⁻¹ = 1``.
+
+    Parameters
+    ----------
+    dq : array_like, shape (..., 8)
+        Any dual quaternions with non-zero real part (for unit ones this is
+        :func:`conj`).
+
+    Returns
+    -------
+    ndarray, shape (..., 8)
+
+    Raises
+    ------
+    ValueError
+        If some real part is zero.
+
+    See Also
+    --------
+    conj, mul
+    """
     dq = _dq(dq)
     r, d = dq[..., :4], dq[..., 4:]
     rn2 = np.einsum("...i,...i->...", r, r)[..., None]
     if np.any(rn2 < _EPS**2):
         raise ValueError("dq: real part is zero, no inverse")
     ri = quat.conj(r) / rn2
-    di = -_hamilton(_hamilton(ri, d), ri)
+    di = -quat.mul(quat.mul(ri, d), ri)
     return np.concatenate([ri, di], axis=-1)
 
 
@@ -199,6 +354,20 @@ def normalize(dq) -> np.ndarray:
 
     Divides by ``|q_r|`` and removes the component of ``q_d`` along ``q_r`` so
     that ``q_r · q_d = 0`` (Kavan et al. 2008, §3, eq. for ``q̂/‖q̂‖``).
+
+    Parameters
+    ----------
+    dq : array_like, shape (..., 8)
+        Dual quaternions with non-zero real part.
+
+    Returns
+    -------
+    ndarray, shape (..., 8)
+        Unit dual quaternions (``|q_r| = 1``, ``q_r · q_d = 0``).
+
+    See Also
+    --------
+    animlib.quaternion.normalize
 
     Raises
     ------
@@ -218,11 +387,27 @@ def normalize(dq) -> np.ndarray:
 
 
 def transform_point(dq, p) -> np.ndarray:
-    """Apply unit dual quaternions to points ``(..., 3)``: ``R p + t``."""
+    """Apply unit dual quaternions to points: ``R p + t``.
+
+    Parameters
+    ----------
+    dq : array_like, shape (..., 8)
+        Unit dual quaternions (not normalised here).
+    p : array_like, shape (..., 3)
+        Points; leading axes broadcast with ``dq``'s.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+
+    See Also
+    --------
+    to_matrix, animlib.quaternion.rotate
+    """
     dq = _dq(dq)
     p = as_float_array(p, "p", trailing=(3,))
     r, d = dq[..., :4], dq[..., 4:]
-    t = 2.0 * _hamilton(d, quat.conj(r))[..., 1:]
+    t = 2.0 * quat.mul(d, quat.conj(r))[..., 1:]
     w, c = r[..., :1], r[..., 1:]
     # v' = v + 2 c × (c × v + w v)   (unit r)
     return p + 2.0 * np.cross(c, np.cross(c, p) + w * p) + t
@@ -247,6 +432,10 @@ def blend(dq, weights, *, shortest: bool = True, axis: int = -2) -> np.ndarray:
     -------
     ndarray, shape (..., 8)
         The unit blended dual quaternion (Kavan et al. 2008, DLB).
+
+    See Also
+    --------
+    sclerp, normalize
     """
     dq = _dq(dq)
     if axis != -2:
@@ -271,6 +460,26 @@ def to_screw(dq) -> tuple[np.ndarray, ...]:
     ``pitch`` along it: ``q̂ = (cos θ/2, sin θ/2 l) + ε (-d/2 sin θ/2,
     sin θ/2 m + d/2 cos θ/2 l)``. For a pure translation (``angle`` = 0) the
     axis is the translation direction, ``pitch`` its length and the moment zero.
+
+    Parameters
+    ----------
+    dq : array_like, shape (..., 8)
+        Dual quaternions (normalised first).
+
+    Returns
+    -------
+    angle : ndarray, shape (...)
+        Rotation angle θ in ``[0, 2π]``.
+    pitch : ndarray, shape (...)
+        Shift ``d`` along the axis.
+    axis : ndarray, shape (..., 3)
+        Unit direction ``l`` of the screw axis.
+    moment : ndarray, shape (..., 3)
+        Moment ``m = p × l`` of the axis line (``p`` any point on it).
+
+    See Also
+    --------
+    from_screw, sclerp
     """
     dq = normalize(dq)
     r, d = dq[..., :4], dq[..., 4:]
@@ -278,7 +487,7 @@ def to_screw(dq) -> tuple[np.ndarray, ...]:
     vr = r[..., 1:]
     s = np.linalg.norm(vr, axis=-1)
     angle = 2.0 * np.arctan2(s, w)
-    t = 2.0 * _hamilton(d, quat.conj(r))[..., 1:]
+    t = 2.0 * quat.mul(d, quat.conj(r))[..., 1:]
     rot = s > 1e-9
     s_safe = np.where(rot, s, 1.0)[..., None]
     l_rot = vr / s_safe
@@ -294,11 +503,28 @@ def to_screw(dq) -> tuple[np.ndarray, ...]:
 
 
 def from_screw(angle, pitch, axis, moment) -> np.ndarray:
-    """Unit dual quaternions from screw parameters (the inverse of :func:`to_screw`)."""
-    angle = np.asarray(angle, dtype=np.float64)
-    pitch = np.asarray(pitch, dtype=np.float64)
-    axis = np.asarray(axis, dtype=np.float64)
-    moment = np.asarray(moment, dtype=np.float64)
+    """Unit dual quaternions from screw parameters (the inverse of :func:`to_screw`).
+
+    Parameters
+    ----------
+    angle, pitch : array_like, shape (...)
+        Rotation angle θ and shift ``d`` along the axis.
+    axis, moment : array_like, shape (..., 3)
+        Unit direction ``l`` and moment ``m`` of the axis line (Plücker
+        coordinates, ``l · m = 0``); leading axes broadcast with ``angle``.
+
+    Returns
+    -------
+    ndarray, shape (..., 8)
+
+    See Also
+    --------
+    to_screw, sclerp
+    """
+    angle = as_float_array(angle, "angle")
+    pitch = as_float_array(pitch, "pitch")
+    axis = as_float_array(axis, "axis", trailing=(3,))
+    moment = as_float_array(moment, "moment", trailing=(3,))
     c = np.cos(0.5 * angle)[..., None]
     s = np.sin(0.5 * angle)[..., None]
     half_d = 0.5 * pitch[..., None]
@@ -323,6 +549,15 @@ def sclerp(a, b, t, *, shortest: bool = True) -> np.ndarray:
     shortest : bool, keyword-only
         If true (default), ``b`` is negated when ``a_r · b_r < 0`` so the path
         rotates by at most 180°.
+
+    Returns
+    -------
+    ndarray, shape (..., 8)
+        Unit dual quaternions; exactly ``a`` (normalised) at ``t = 0``.
+
+    See Also
+    --------
+    blend, to_screw, animlib.quaternion.slerp
     """
     a = normalize(_dq(a, "a"))
     b = normalize(_dq(b, "b"))

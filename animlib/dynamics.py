@@ -35,13 +35,31 @@ from animlib import quaternion as quat
 from animlib._validate import as_float_array
 from animlib.skeleton import Pose, Skeleton
 
-__all__ = ["simulate_chain", "ChainMotion", "chain_skeleton", "chain_energy", "chain_positions"]
+__all__ = ["simulate_chain", "ChainMotion", "chain_skeleton", "chain_energy", "pendulum_positions"]
 
 GRAVITY = 9.81
 
 
-def chain_positions(phi, lengths) -> np.ndarray:
-    """Joint positions ``(..., n + 1, 3)``, pivot first, of link angles ``phi (..., n)``."""
+def pendulum_positions(phi, lengths) -> np.ndarray:
+    """Joint positions of the pendulum chain, pivot first, from its absolute link angles.
+
+    Parameters
+    ----------
+    phi : array_like, shape (..., n)
+        Absolute link angles from straight down (rad), as :func:`simulate_chain`
+        records them.
+    lengths : array_like, shape (n,)
+        Link lengths (m).
+
+    Returns
+    -------
+    ndarray, shape (..., n + 1, 3)
+        Pivot (the origin) and the end of every link, in the x–y plane.
+
+    See Also
+    --------
+    chain_energy, ChainMotion.positions, animlib.ik.chain_positions
+    """
     phi = np.asarray(phi, dtype=float)
     l = np.asarray(lengths, dtype=float)
     x = np.cumsum(l * np.sin(phi), axis=-1)
@@ -52,8 +70,27 @@ def chain_positions(phi, lengths) -> np.ndarray:
     return p
 
 
-def chain_energy(phi, dphi, lengths, masses, g: float = GRAVITY) -> np.ndarray:
-    """Kinetic plus potential energy (J) of the chain state, shape ``(...)``."""
+def chain_energy(phi, dphi, lengths, masses, *, g: float = GRAVITY) -> np.ndarray:
+    """Kinetic plus potential energy (J) of the pendulum chain's state.
+
+    Parameters
+    ----------
+    phi, dphi : array_like, shape (..., n)
+        Absolute link angles (rad) and angular velocities (rad/s).
+    lengths, masses : array_like, shape (n,)
+        Link lengths (m) and the point masses at their ends (kg).
+    g : float, keyword-only
+        Gravity (m/s²) along −y.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        Total energy; the potential is 0 at the pivot's height.
+
+    See Also
+    --------
+    pendulum_positions, ChainMotion.energy
+    """
     phi, dphi = np.asarray(phi, float), np.asarray(dphi, float)
     l, m = np.asarray(lengths, float), np.asarray(masses, float)
     vx = np.cumsum(l * np.cos(phi) * dphi, axis=-1)
@@ -93,25 +130,62 @@ class ChainMotion:
     g: float
 
     def positions(self) -> np.ndarray:
-        """Joint positions ``(F, ..., n + 1, 3)`` in metres (pivot at the origin)."""
-        return chain_positions(self.angles, self.lengths)
+        """Joint positions ``(F, ..., n + 1, 3)`` in metres (pivot at the origin).
+
+        Returns
+        -------
+        ndarray, shape (F, ..., n + 1, 3)
+
+        See Also
+        --------
+        pendulum_positions
+        """
+        return pendulum_positions(self.angles, self.lengths)
 
     def energy(self) -> np.ndarray:
-        """Total energy per frame, ``(F, ...)``."""
-        return chain_energy(self.angles, self.velocities, self.lengths, self.masses, self.g)
+        """Total energy per frame, ``(F, ...)``.
+
+        Returns
+        -------
+        ndarray, shape (F, ...)
+
+        See Also
+        --------
+        chain_energy
+        """
+        return chain_energy(self.angles, self.velocities, self.lengths, self.masses, g=self.g)
 
     def local_angles(self) -> np.ndarray:
         """Relative joint angles about +z for :func:`chain_skeleton` (links along +x in the bind).
 
         Joint ``k`` (``k = 0..n−1``) turns link ``k + 1`` relative to link ``k``;
         the bind direction +x is ``φ = π/2`` from straight down.
+
+        Returns
+        -------
+        ndarray, shape (F, ..., n)
+            Radians about +z.
+
+        See Also
+        --------
+        pose
         """
         alpha = self.angles - np.pi / 2
         rel = np.diff(alpha, axis=-1, prepend=0.0)
         return rel
 
     def pose(self) -> Pose:
-        """The motion as poses of :func:`chain_skeleton` (frames ``(F, ...)``, ``n + 1`` joints)."""
+        """The motion as poses of :func:`chain_skeleton` (frames ``(F, ...)``, ``n + 1`` joints).
+
+        Returns
+        -------
+        Pose
+            Frames ``(F, ...)``, ``n + 1`` joints of :func:`chain_skeleton`.
+
+        See Also
+        --------
+        chain_skeleton, animlib.skeleton.forward_kinematics
+        """
         rel = self.local_angles()
         n = rel.shape[-1]
         ang = np.concatenate([rel, np.zeros(rel.shape[:-1] + (1,))], axis=-1)
@@ -122,7 +196,22 @@ class ChainMotion:
 
 
 def chain_skeleton(lengths) -> Skeleton:
-    """A serial chain ``pivot, j1, …, jn`` with links along +x (identity bind rotations)."""
+    """A serial chain ``pivot, link1, …, linkn`` with links along +x (identity bind rotations).
+
+    Parameters
+    ----------
+    lengths : array_like, shape (n,)
+        Link lengths (m).
+
+    Returns
+    -------
+    Skeleton
+        ``n + 1`` joints; :meth:`ChainMotion.pose` gives its poses.
+
+    See Also
+    --------
+    simulate_chain
+    """
     lengths = as_float_array(lengths, "lengths")
     J = len(lengths) + 1
     t = np.zeros((J, 3))
@@ -160,6 +249,12 @@ def simulate_chain(angles, lengths, masses=None, *, velocities=None, duration: f
     Returns
     -------
     ChainMotion
+        Frames every ``1 / fps`` s: ``times (F,)``, ``angles`` and
+        ``velocities`` ``(F, ..., n)``.
+
+    See Also
+    --------
+    chain_skeleton, ChainMotion.pose
 
     Raises
     ------

@@ -13,16 +13,19 @@ Raw captures need a few passes before they blend well:
 - **Resampling** — :func:`resample` changes the frame rate by sampling the take
   as a clip (slerp for rotations, linear for translations).
 
-Every function takes and returns a :class:`~animlib.io.bvh.Motion` or a
-:class:`~animlib.skeleton.Pose` with a frame axis first.
+Every function takes and returns a :class:`~animlib.motion.Motion` (what
+:func:`animlib.io.bvh.load` and :meth:`animlib.io.gltf.GltfModel.motion` give)
+or a :class:`~animlib.skeleton.Pose` with a frame axis first; nothing here
+depends on a file format.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from animlib import quaternion as quat
 from animlib._validate import as_float_array
-from animlib.clip import Clip, align_signs
-from animlib.io.bvh import Motion
+from animlib.clip import Clip
+from animlib.motion import Motion
 from animlib.skeleton import Pose
 
 __all__ = ["make_continuous", "gaussian_filter", "smooth", "tpose_frames", "drop_tpose",
@@ -39,29 +42,54 @@ def _pose_of(x) -> Pose:
 
 def _rebuild(original, pose: Pose, frame_time=None):
     if isinstance(original, Motion):
-        return Motion.from_pose(original.skeleton, pose,
-                                original.frame_time if frame_time is None else frame_time,
-                                channels=original.channels, end_sites=original.end_sites,
-                                name=original.name)
+        return original.with_pose(pose, frame_time=frame_time)
     return pose
 
 
 def make_continuous(motion):
     """Flip quaternion signs along time so consecutive rotations have ``dot >= 0``.
 
-    Returns the same kind it was given (a Pose, or a Pose for a Motion — a BVH
-    file stores Euler angles, which have no sign ambiguity).
+    Parameters
+    ----------
+    motion : Motion, or Pose with a frame axis first (F, ..., J)
+
+    Returns
+    -------
+    Motion or Pose
+        The same kind it was given, the same rotations (q ≡ −q) on one
+        hemisphere frame to frame.
+
+    See Also
+    --------
+    smooth, animlib.quaternion.align_signs
     """
     p = _pose_of(motion)
-    return p.replace(rotation=align_signs(p.rotation, axis=0))
+    return _rebuild(motion, p.replace(rotation=quat.align_signs(p.rotation, axis=0)))
 
 
-def gaussian_filter(x, sigma: float, axis: int = 0, mode: str = "nearest") -> np.ndarray:
+def gaussian_filter(x, sigma: float, *, axis: int = 0, mode: str = "nearest") -> np.ndarray:
     """Gaussian smoothing of ``x`` along ``axis`` (``sigma`` in samples).
 
     Vectorised over every other axis; the loop runs over the kernel taps
-    (``2·ceil(3σ) + 1`` of them). ``mode`` is ``"nearest"`` (repeat the end
-    samples) or ``"wrap"`` (a cyclic signal).
+    (``2·ceil(3σ) + 1`` of them).
+
+    Parameters
+    ----------
+    x : array_like, shape (..., N, ...)
+    sigma : float
+        Standard deviation in samples, ``>= 0`` (0 returns a copy).
+    axis : int, keyword-only
+        The time axis.
+    mode : {"nearest", "wrap"}, keyword-only
+        Repeat the end samples, or treat the signal as cyclic.
+
+    Returns
+    -------
+    ndarray, shape of ``x``
+
+    See Also
+    --------
+    smooth
     """
     x = as_float_array(x, "x")
     sigma = float(sigma)
@@ -89,31 +117,77 @@ def smooth(motion, sigma: float, *, rotations: bool = True, translations: bool =
     """Gaussian-smooth a take along time (``sigma`` in frames).
 
     Rotations are sign-aligned, filtered component-wise and renormalised;
-    translations are filtered directly. Returns a Motion for a Motion.
+    translations are filtered directly.
+
+    Parameters
+    ----------
+    motion : Motion, or Pose with a frame axis first (F, ..., J)
+    sigma : float
+        In frames (:func:`gaussian_filter`).
+    rotations, translations : bool, keyword-only
+        Which fields to filter (both by default).
+
+    Returns
+    -------
+    Motion or Pose
+        The same kind it was given.
+
+    See Also
+    --------
+    gaussian_filter, make_continuous
     """
     p = _pose_of(motion)
     q = p.rotation
     if rotations:
-        q = gaussian_filter(align_signs(q, axis=0), sigma, axis=0)
+        q = gaussian_filter(quat.align_signs(q, axis=0), sigma, axis=0)
         q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     t = gaussian_filter(p.translation, sigma, axis=0) if translations else p.translation
     return _rebuild(motion, Pose(p.scale, q, t))
 
 
 def frame_angles(motion) -> np.ndarray:
-    """Largest joint rotation change between consecutive frames, shape ``(F - 1,)`` (rad)."""
+    """Largest joint rotation change between consecutive frames.
+
+    Parameters
+    ----------
+    motion : Motion, or Pose with a frame axis first (F, ..., J)
+
+    Returns
+    -------
+    ndarray, shape (F - 1,)
+        Radians, the largest over joints (and any other axes).
+
+    See Also
+    --------
+    tpose_frames
+    """
     q = _pose_of(motion).rotation
-    d = np.abs(np.einsum("f...i,f...i->f...", q[1:], q[:-1]))
-    ang = 2 * np.arccos(np.clip(d, 0.0, 1.0))
+    ang = quat._angle_between_impl(q[:-1], q[1:])
     return ang.reshape(len(ang), -1).max(axis=1)
 
 
-def tpose_frames(motion, factor: float = 10.0, min_angle: float = np.radians(10)) -> int:
+def tpose_frames(motion, *, factor: float = 10.0, min_angle: float = np.radians(10)) -> int:
     """Number of leading calibration frames (0 or more) that jump away from the take.
 
     Frame ``k`` counts while the jump into frame ``k + 1`` exceeds both
     ``min_angle`` and ``factor`` times the median frame-to-frame change of the
     rest of the take.
+
+    Parameters
+    ----------
+    motion : Motion, or Pose with a frame axis first (F, ..., J)
+    factor : float, keyword-only
+    min_angle : float, keyword-only
+        Radians.
+
+    Returns
+    -------
+    int
+        At most 5.
+
+    See Also
+    --------
+    drop_tpose, frame_angles
     """
     a = frame_angles(motion)
     if len(a) < 3:
@@ -126,26 +200,50 @@ def tpose_frames(motion, factor: float = 10.0, min_angle: float = np.radians(10)
 
 
 def drop_tpose(motion, **kwargs):
-    """The take without its leading T-pose frame(s) (see :func:`tpose_frames`)."""
+    """The take without its leading T-pose frame(s).
+
+    Parameters
+    ----------
+    motion : Motion, or Pose with a frame axis first (F, ..., J)
+    **kwargs
+        ``factor``, ``min_angle`` of :func:`tpose_frames`.
+
+    Returns
+    -------
+    Motion or Pose
+        The same kind, ``F - tpose_frames(motion)`` frames.
+
+    See Also
+    --------
+    tpose_frames
+    """
     n = tpose_frames(motion, **kwargs)
     if isinstance(motion, Motion):
         return motion.select_frames(slice(n, None))
     return motion[n:]
 
 
-def resample(motion, fps: float, frame_time: float | None = None, *, times=None):
-    """Resample a take to ``fps`` frames per second.
+def resample(motion, fps: float, *, frame_time: float | None = None, times=None):
+    """Resample a take to ``fps`` frames per second (slerp / linear between frames).
 
     Parameters
     ----------
-    motion : Motion, or Pose with frame axis (then give its ``frame_time``)
+    motion : Motion, or Pose with a frame axis (F, J) (then give its ``frame_time``)
     fps : float
         The new frame rate.
+    frame_time : float, keyword-only
+        Seconds per frame of a Pose (a Motion carries its own).
+    times : array_like, shape (F',), keyword-only
+        Sample at these times instead of every ``1 / fps`` s.
 
     Returns
     -------
     Motion or Pose
         Frames at ``0, 1/fps, …`` up to the last original frame time.
+
+    See Also
+    --------
+    animlib.motion.Motion.clip
     """
     fps = float(fps)
     if not np.isfinite(fps) or fps <= 0:

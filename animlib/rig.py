@@ -41,13 +41,9 @@ from animlib import quaternion as quat
 from animlib import skeleton as skel
 from animlib import skinning as sk
 from animlib._validate import as_float_array
+from animlib.curves.easing import _smoothstep_impl
 
 __all__ = ["TwistJoints", "insert_twist_joints", "add_twist_joints"]
-
-
-def _smoothstep(x):
-    x = np.clip(x, 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
 
 
 def _fractions(values, n, name, *, strict):
@@ -102,10 +98,11 @@ class TwistJoints:
 
     @property
     def n_helpers(self) -> int:
+        """Number of helper joints ``N``."""
         return len(self.helpers)
 
     # -------------------------------------------------------------- posing
-    def pose(self, pose, fractions=None, *, shortest: bool = True) -> skel.Pose:
+    def pose(self, pose, *, fractions=None, shortest: bool = True) -> skel.Pose:
         """Pose of the new skeleton from a pose of the original one.
 
         The twist ``τ`` of the child's rotation relative to its bind rotation,
@@ -122,7 +119,7 @@ class TwistJoints:
         ----------
         pose : Pose
             A pose of :attr:`original`, with any frame axes ``(...)``.
-        fractions : array_like, shape (N,), optional
+        fractions : array_like, shape (N,), keyword-only
             Cumulative twist shares of the helpers, non-decreasing in ``[0, 1]``
             (default :attr:`fractions`).
         shortest : bool, keyword-only
@@ -133,6 +130,10 @@ class TwistJoints:
         -------
         Pose
             ``J + N`` joints, the same frame axes.
+
+        See Also
+        --------
+        palette, weights
         """
         if not isinstance(pose, skel.Pose):
             raise ValueError(f"pose: expected a Pose, got {type(pose).__name__}")
@@ -173,13 +174,29 @@ class TwistJoints:
         tr[..., self.child, :] = steps[-1] * t_c
         return skel.Pose(scale, rot, tr)
 
-    def palette(self, pose, fractions=None, *, inverse_bind=None) -> np.ndarray:
-        """Skinning palette ``(..., J + N, 4, 4)`` of the new rig for an original pose.
+    def palette(self, pose, *, fractions=None, inverse_bind=None) -> np.ndarray:
+        """Skinning palette of the new rig for a pose of the original skeleton.
 
-        Forward kinematics of :meth:`pose` times ``inverse_bind`` (default the
-        new skeleton's inverse bind matrices).
+        Forward kinematics of :meth:`pose` times ``inverse_bind``.
+
+        Parameters
+        ----------
+        pose : Pose
+            A pose of :attr:`original`, frame axes ``(...)``.
+        fractions : array_like, shape (N,), keyword-only
+            As :meth:`pose`.
+        inverse_bind : array_like, shape (J + N, 4, 4), keyword-only
+            Default the new skeleton's inverse bind matrices.
+
+        Returns
+        -------
+        ndarray, shape (..., J + N, 4, 4)
+
+        See Also
+        --------
+        pose, animlib.skinning.palette
         """
-        world = skel.forward_kinematics(self.skeleton, self.pose(pose, fractions))
+        world = skel.forward_kinematics(self.skeleton, self.pose(pose, fractions=fractions))
         ib = self.skeleton.inverse_bind_matrices() if inverse_bind is None else inverse_bind
         return sk.palette(world, ib)
 
@@ -220,6 +237,10 @@ class TwistJoints:
             In the new skeleton's indices, sorted by decreasing weight.
         weights : ndarray, shape (V, k)
             Convex.
+
+        See Also
+        --------
+        mesh, animlib.skinning.prune_weights
         """
         v = as_float_array(vertices, "vertices", trailing=(3,))
         if v.ndim != 2:
@@ -238,7 +259,7 @@ class TwistJoints:
         a, b = pos[old_joint], pos[old_child]
         ab = b - a
         u = np.clip((v - a) @ ab / (ab @ ab), 0.0, 1.0)                    # (V,)
-        steps = _smoothstep((u[:, None] - nodes[None, 1:]) / width + 0.5)  # (V, N)
+        steps = _smoothstep_impl((u[:, None] - nodes[None, 1:]) / width + 0.5)  # (V, N)
         s = np.concatenate([np.ones((len(u), 1)), steps, np.zeros((len(u), 1))], axis=1)
         part = s[:, :-1] - s[:, 1:]                                       # (V, N+1) convex
         on = (j == old_joint) & (w != 0.0)
@@ -258,6 +279,22 @@ class TwistJoints:
         matrices are the joint's bind matrix moved along the bone, so
         ``mesh.bind_world`` (e.g. from a glTF file's inverse bind matrices) is
         kept for the original joints. Its bind pose skins to ``mesh.vertices``.
+
+        Parameters
+        ----------
+        mesh : SkinnedMesh
+            Bound to :attr:`original` (``bind_world`` of shape ``(J, 4, 4)``).
+        **kwargs
+            ``blend_width``, ``k`` of :meth:`weights`.
+
+        Returns
+        -------
+        SkinnedMesh
+            Bound to :attr:`skeleton`.
+
+        See Also
+        --------
+        weights, add_twist_joints
         """
         jn, wn = self.weights(mesh.vertices, mesh.joints, mesh.weights, **kwargs)
         old_joint = int(np.flatnonzero(self.index_map == self.joint)[0])
@@ -316,6 +353,10 @@ def insert_twist_joints(skeleton, joint, child=None, n: int = 1, *, names=None,
     ValueError
         If ``child`` is not a child of ``joint``, the bone has zero length,
         ``n`` is not a positive integer, or names/positions/fractions are bad.
+
+    See Also
+    --------
+    add_twist_joints, animlib.skinning.twist_fraction
     """
     if not isinstance(skeleton, skel.Skeleton):
         raise ValueError(f"skeleton: expected a Skeleton, got {type(skeleton).__name__}")
@@ -390,10 +431,24 @@ def add_twist_joints(mesh: sk.SkinnedMesh, joint, child=None, n: int = 1, **kwar
     ``rig.mesh(mesh)``. ``kwargs`` go to :func:`insert_twist_joints`
     (``names``, ``positions``, ``fractions``).
 
+    Parameters
+    ----------
+    mesh : SkinnedMesh
+        With a ``skeleton``.
+    joint, child, n
+        As :func:`insert_twist_joints`.
+    **kwargs
+        ``names``, ``positions``, ``fractions`` of :func:`insert_twist_joints`.
+
     Returns
     -------
     rig : TwistJoints
     new_mesh : SkinnedMesh
+        Weights redistributed over the helpers (:meth:`TwistJoints.mesh`).
+
+    See Also
+    --------
+    insert_twist_joints
     """
     if not isinstance(mesh, sk.SkinnedMesh) or mesh.skeleton is None:
         raise ValueError("mesh: expected a SkinnedMesh with a skeleton")

@@ -5,6 +5,14 @@ column vectors, ``v' = M v``; rotations are active (they move the vector, the
 frame stays) and follow the right-hand rule; angles are in radians. Every
 function broadcasts over leading axes: a stack of matrices is ``(..., 3, 3)``.
 
+Conversions to matrices are ``from_*`` (:func:`from_axis_angle`,
+:func:`from_rotation_vector`, :func:`from_euler`), from matrices ``to_*``;
+the quaternion ones live in :mod:`animlib.quaternion`. Under each validated
+function sits an unvalidated ``_..._impl`` kernel (float arrays in, no checks)
+that the other modules of animlib call: ``_from_axis_angle_impl`` (Rodrigues),
+``_to_axis_angle_impl``, ``_to_rotation_vector_impl`` (the SO(3) logarithm,
+robust near π) and ``_to_euler_impl``.
+
 References
 ----------
 .. [Rodrigues1840] O. Rodrigues, "Des lois géométriques qui régissent les
@@ -17,10 +25,12 @@ from __future__ import annotations
 import numpy as np
 
 from ._validate import as_float_array, check_finite
+from .quaternion import _from_matrix_impl, _parse_order
+from .quaternion import _to_euler_impl as _quat_to_euler_impl
 
 __all__ = [
-    "matrix_2d", "matrix_3d", "axis_angle_to_matrix", "matrix_to_axis_angle",
-    "is_rotation", "orthonormalize",
+    "matrix_2d", "from_axis_angle", "to_axis_angle", "from_rotation_vector",
+    "to_rotation_vector", "from_euler", "to_euler", "is_rotation", "orthonormalize",
 ]
 
 
@@ -48,6 +58,10 @@ def matrix_2d(angle) -> np.ndarray:
     Returns
     -------
     ndarray, shape (..., 2, 2)
+
+    See Also
+    --------
+    from_axis_angle
     """
     a = _arr(angle, "angle")
     c, s = np.cos(a), np.sin(a)
@@ -59,29 +73,14 @@ def matrix_2d(angle) -> np.ndarray:
     return m
 
 
-def axis_angle_to_matrix(axis, angle) -> np.ndarray:
-    """Rotation matrix by ``angle`` about ``axis`` (Rodrigues' formula [Rodrigues1840]_).
+def _from_axis_angle_impl(axis_unit, angle) -> np.ndarray:
+    """Rodrigues' formula on unit axes, unvalidated: ``(..., 3), (...) -> (..., 3, 3)``.
 
-    ``R = I + sin φ K + (1 - cos φ) K²`` where ``K`` is the cross-product matrix
-    of the unit axis (``K v = a × v``).
-
-    Parameters
-    ----------
-    axis : array_like, shape (..., 3)
-        Rotation axis, any non-zero length (normalised here); zero raises ``ValueError``.
-    angle : array_like, shape (...)
-        Angle(s) in radians, right-hand rule; broadcasts with ``axis[..., 0]``.
-
-    Returns
-    -------
-    ndarray, shape (..., 3, 3)
+    The kernel under :func:`from_axis_angle`; sibling modules may call it on
+    float arrays they know to be unit axes and finite angles.
     """
-    axis = _arr(axis, "axis", (3,))
-    angle = _arr(angle, "angle")
-    n = np.sqrt(np.einsum("...i,...i->...", axis, axis))
-    if np.any(n == 0.0):
-        raise ValueError(f"axis: zero-length axis at index {_index_str(n == 0.0)}")
-    a = axis / n[..., None]
+    a = np.asarray(axis_unit, dtype=float)
+    angle = np.asarray(angle, dtype=float)
     shape = np.broadcast_shapes(a.shape[:-1], angle.shape)
     a = np.broadcast_to(a, shape + (3,))
     s, c = np.sin(angle), np.cos(angle)
@@ -102,34 +101,38 @@ def axis_angle_to_matrix(axis, angle) -> np.ndarray:
     return m
 
 
-def matrix_3d(axis, angle) -> np.ndarray:
-    """3D rotation matrix by ``angle`` about ``axis``; same as :func:`axis_angle_to_matrix`."""
-    return axis_angle_to_matrix(axis, angle)
+def from_axis_angle(axis, angle) -> np.ndarray:
+    """Rotation matrix by ``angle`` about ``axis`` (Rodrigues' formula [Rodrigues1840]_).
 
-
-def matrix_to_axis_angle(m):
-    """Axis and angle of rotation matrices (inverse of Rodrigues' formula).
-
-    The angle is ``atan2(|s|, (tr M - 1)/2)`` with ``2 s sin φ = vee(M - Mᵀ)``,
-    accurate at every angle. Below π/2 the axis is ``s / |s|``; from π/2 up it
-    is read from the symmetric part ``(M + Mᵀ)/2 - cos φ I = (1 - cos φ) a aᵀ``
-    (column of largest diagonal entry), its sign taken from ``s``, since ``s``
-    vanishes at π.
+    ``R = I + sin φ K + (1 - cos φ) K²`` where ``K`` is the cross-product matrix
+    of the unit axis (``K v = a × v``).
 
     Parameters
     ----------
-    m : array_like, shape (..., 3, 3)
-        Rotation matrices (orthonormality is not checked; see :func:`is_rotation`).
+    axis : array_like, shape (..., 3)
+        Rotation axis, any non-zero length (normalised here); zero raises ``ValueError``.
+    angle : array_like, shape (...)
+        Angle(s) in radians, right-hand rule; broadcasts with ``axis[..., 0]``.
 
     Returns
     -------
-    axis : ndarray, shape (..., 3)
-        Unit axis; ``(1, 0, 0)`` for the identity. At exactly π both ``a`` and
-        ``-a`` are right; one is returned.
-    angle : ndarray, shape (...)
-        Angle in ``[0, π]``.
+    ndarray, shape (..., 3, 3)
+
+    See Also
+    --------
+    to_axis_angle, from_rotation_vector, animlib.quaternion.from_axis_angle
     """
-    m = _arr(m, "m", (3, 3))
+    axis = _arr(axis, "axis", (3,))
+    angle = _arr(angle, "angle")
+    n = np.sqrt(np.einsum("...i,...i->...", axis, axis))
+    if np.any(n == 0.0):
+        raise ValueError(f"axis: zero-length axis at index {_index_str(n == 0.0)}")
+    return _from_axis_angle_impl(axis / n[..., None], angle)
+
+
+def _to_axis_angle_impl(m):
+    """Axis and angle of rotation matrices, unvalidated (the kernel of :func:`to_axis_angle`)."""
+    m = np.asarray(m, dtype=float)
     vee = np.stack([m[..., 2, 1] - m[..., 1, 2],
                     m[..., 0, 2] - m[..., 2, 0],
                     m[..., 1, 0] - m[..., 0, 1]], axis=-1)
@@ -152,7 +155,155 @@ def matrix_to_axis_angle(m):
     return axis, angle
 
 
-def is_rotation(m, tol: float = 1e-6) -> np.ndarray:
+def to_axis_angle(m):
+    """Axis and angle of rotation matrices (inverse of Rodrigues' formula).
+
+    The angle is ``atan2(|s|, (tr M - 1)/2)`` with ``2 s sin φ = vee(M - Mᵀ)``,
+    accurate at every angle. Below π/2 the axis is ``s / |s|``; from π/2 up it
+    is read from the symmetric part ``(M + Mᵀ)/2 - cos φ I = (1 - cos φ) a aᵀ``
+    (column of largest diagonal entry), its sign taken from ``s``, since ``s``
+    vanishes at π.
+
+    Parameters
+    ----------
+    m : array_like, shape (..., 3, 3)
+        Rotation matrices (orthonormality is not checked; see :func:`is_rotation`).
+
+    Returns
+    -------
+    axis : ndarray, shape (..., 3)
+        Unit axis; ``(1, 0, 0)`` for the identity. At exactly π both ``a`` and
+        ``-a`` are right; one is returned.
+    angle : ndarray, shape (...)
+        Angle in ``[0, π]``.
+
+    See Also
+    --------
+    from_axis_angle, to_rotation_vector, animlib.quaternion.to_axis_angle
+    """
+    return _to_axis_angle_impl(_arr(m, "m", (3, 3)))
+
+
+def _to_rotation_vector_impl(m) -> np.ndarray:
+    """SO(3) logarithm ``φ a`` of rotation matrices, unvalidated: ``(..., 3, 3) -> (..., 3)``.
+
+    Robust near π (the axis comes from the symmetric part there, see
+    :func:`to_axis_angle`); the kernel under :func:`to_rotation_vector`.
+    """
+    axis, angle = _to_axis_angle_impl(m)
+    return axis * angle[..., None]
+
+
+def to_rotation_vector(m) -> np.ndarray:
+    """Rotation vector ``φ a`` (the SO(3) logarithm) of rotation matrices, ``φ`` in ``[0, π]``.
+
+    Parameters
+    ----------
+    m : array_like, shape (..., 3, 3)
+        Rotation matrices (orthonormality is not checked).
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        Angle times unit axis; zero for the identity.
+
+    See Also
+    --------
+    from_rotation_vector, to_axis_angle, animlib.quaternion.to_rotation_vector
+    """
+    return _to_rotation_vector_impl(_arr(m, "m", (3, 3)))
+
+
+def from_rotation_vector(r) -> np.ndarray:
+    """Rotation matrices of rotation vectors ``r = φ a`` (the SO(3) exponential).
+
+    Parameters
+    ----------
+    r : array_like, shape (..., 3)
+        Rotation vectors, length in radians; zero gives the identity.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+
+    See Also
+    --------
+    to_rotation_vector, from_axis_angle
+    """
+    r = _arr(r, "r", (3,))
+    angle = np.sqrt(np.einsum("...i,...i->...", r, r))
+    ok = angle > 0
+    axis = np.where(ok[..., None], r / np.where(ok, angle, 1.0)[..., None], [1.0, 0.0, 0.0])
+    return _from_axis_angle_impl(axis, angle)
+
+
+def _to_euler_impl(m, order: str = "xyz", extrinsic: bool = False) -> np.ndarray:
+    """Euler angles of rotation matrices, unvalidated: ``(..., 3, 3) -> (..., 3)``.
+
+    Through the quaternion (Shepperd's matrix → quaternion, then the direct
+    method of Bernardes & Viollet), so every one of the 12 orders is exact near
+    gimbal lock and near π. ``order`` must be a lower-case order of
+    :data:`animlib.quaternion.EULER_ORDERS`.
+    """
+    return _quat_to_euler_impl(_from_matrix_impl(np.asarray(m, dtype=float)), order, extrinsic)
+
+
+def to_euler(m, order: str = "xyz", *, extrinsic: bool = False) -> np.ndarray:
+    """Euler angles of rotation matrices, the inverse of :func:`from_euler`.
+
+    Parameters
+    ----------
+    m : array_like, shape (..., 3, 3)
+        Rotation matrices (orthonormality is not checked).
+    order : str
+        One of the 12 orders in :data:`animlib.quaternion.EULER_ORDERS` (any case).
+    extrinsic : bool
+        ``False`` (default): intrinsic, ``M = R_a1 R_a2 R_a3``; ``True``: about
+        the fixed axes, ``M = R_a3 R_a2 R_a1``.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        Angles as in :func:`animlib.quaternion.to_euler` (outer ones in ``[-π, π]``;
+        at gimbal lock the third is 0).
+
+    See Also
+    --------
+    from_euler, animlib.quaternion.to_euler
+    """
+    _parse_order(order)
+    return _to_euler_impl(_arr(m, "m", (3, 3)), order.lower(), extrinsic)
+
+
+def from_euler(angles, order: str = "xyz", *, extrinsic: bool = False) -> np.ndarray:
+    """Rotation matrices from three Euler angles.
+
+    Parameters
+    ----------
+    angles : array_like, shape (..., 3)
+        Angles ``(a1, a2, a3)`` in radians, about the axes named by ``order``.
+    order : str
+        One of the 12 orders in :data:`animlib.quaternion.EULER_ORDERS` (any case).
+    extrinsic : bool
+        ``False`` (default): intrinsic, ``M = R_a1 R_a2 R_a3``; ``True``:
+        ``M = R_a3 R_a2 R_a1``.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+
+    See Also
+    --------
+    to_euler, animlib.quaternion.from_euler
+    """
+    i, j, k = _parse_order(order)
+    a = _arr(angles, "angles", (3,))
+    eye = np.eye(3)
+    m1, m2, m3 = (_from_axis_angle_impl(eye[ax], a[..., n]) for n, ax in enumerate((i, j, k)))
+    return m3 @ m2 @ m1 if extrinsic else m1 @ m2 @ m3
+
+
+def is_rotation(m, *, tol: float = 1e-6) -> np.ndarray:
     """Whether matrices are rotations: ``MᵀM = I`` and ``det M = 1`` within ``tol``.
 
     Parameters
@@ -171,6 +322,10 @@ def is_rotation(m, tol: float = 1e-6) -> np.ndarray:
     ------
     ValueError
         If ``m`` is not an array of square matrices.
+
+    See Also
+    --------
+    orthonormalize
     """
     m = as_float_array(m, "m", finite=False)
     if m.ndim < 2 or m.shape[-1] != m.shape[-2]:
@@ -184,7 +339,7 @@ def is_rotation(m, tol: float = 1e-6) -> np.ndarray:
     return finite & ortho & unit_det
 
 
-def orthonormalize(m, method: str = "svd") -> np.ndarray:
+def orthonormalize(m, *, method: str = "svd") -> np.ndarray:
     """Nearest rotation to (a drifted) matrix.
 
     Parameters
@@ -210,6 +365,10 @@ def orthonormalize(m, method: str = "svd") -> np.ndarray:
     ValueError
         Unknown ``method``; non-finite entries; with Gram-Schmidt, linearly
         dependent columns.
+
+    See Also
+    --------
+    is_rotation
     """
     m = _arr(m, "m")
     if m.ndim < 2 or m.shape[-1] != m.shape[-2]:

@@ -6,8 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-#: the CMU motion-capture clips beside the checkout (``../shared/assets/bvh``), when present
-BVH_ASSETS = Path(__file__).resolve().parents[1].parent / "shared" / "assets" / "bvh"
+from animlib import data
+
+#: the CMU motion-capture takes shipped with animlib (:mod:`animlib.data`), in take order
+CMU_FILES: list[Path] = [data.path(f"bvh/{take}.bvh") for take in data.CMU_TAKES]
 
 
 def best_of(fn, repeat):

@@ -1,8 +1,7 @@
 """Benchmark: a 2D blend-space pose for 1 000 characters in one vectorised call.
 
-The clips are the CMU motion-capture takes of ``../shared/assets/bvh`` (31 joints;
-the procedural humanoid's walk, run and strafes when the folder is absent), placed
-on a 2D pad and blended by gradient-band weights
+The clips are the CMU motion-capture takes shipped in :mod:`animlib.data` (31 joints),
+placed on a 2D pad and blended by gradient-band weights
 (:class:`animlib.blend.BlendSpace2D`). Each character has its own point on the pad
 and its own phase. Measured in the same run:
 
@@ -19,25 +18,18 @@ import argparse
 
 import numpy as np
 
-from animlib import blend, models, mocap
-from animlib.io import bvh
-from _common import BVH_ASSETS as ASSETS, best_of
+from animlib import blend, data, mocap
+from _common import CMU_FILES, best_of
 
 
 
 def subject():
-    """(skeleton, clips, points, label): CMU takes if present, else procedural clips."""
-    files = sorted(ASSETS.glob("*.bvh")) if ASSETS.is_dir() else []
-    if files:
-        takes = [mocap.drop_tpose(bvh.load(f, length_scale=0.056444)) for f in files]
-        clips = [t.clip for t in takes]
-        points = np.array([[0.0, 1.0], [0.0, 3.0], [1.0, 0.0], [-1.0, 0.0]])[:len(clips)]
-        return takes[0].skeleton, clips, points, f"CMU {', '.join(f.stem for f in files)}"
-    sk = models.humanoid()
-    c = models.clips()
-    names = ["walk", "run", "strafe_left", "strafe_right"]
-    return sk, [c[n] for n in names], np.array([[0, 1.3], [0, 3.5], [1, 0], [-1, 0.0]]), \
-        "procedural humanoid (CMU assets not found)"
+    """(skeleton, clips, points, label): the shipped CMU takes on a 2D pad."""
+    takes = [mocap.drop_tpose(data.cmu(f.stem, length_scale=data.CMU_TO_METRES))
+             for f in CMU_FILES]
+    clips = [t.clip for t in takes]
+    points = np.array([[0.0, 1.0], [0.0, 3.0], [1.0, 0.0], [-1.0, 0.0]])[:len(clips)]
+    return takes[0].skeleton, clips, points, f"CMU {', '.join(f.stem for f in CMU_FILES)}"
 
 
 def main(argv=None):

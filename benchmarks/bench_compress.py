@@ -6,7 +6,7 @@ database it reports 21.77:1 (v2.1.0; raw = 10 float32 per joint per sample; at
 24 fps; its max error there is 0.0495 cm, the 99th percentile 0.0089 cm). The
 issue's target is stricter on the error: at least 22:1 with a *max* shell error
 of at most 0.01 cm over all joints and frames. This
-script compresses the CMU takes of ``../shared/assets/bvh`` with
+script compresses the CMU takes shipped in :mod:`animlib.data` with
 :func:`animlib.compress.compress` at that metric and prints, measured in the same
 run:
 
@@ -38,7 +38,7 @@ from animlib import compress as cz
 from animlib import mocap
 from animlib.io import bvh
 from animlib.skeleton import Pose
-from _common import BVH_ASSETS as ASSETS
+from _common import CMU_FILES
 
 CMU_TO_METRES = 0.056444
 TARGET = 22.0
@@ -94,10 +94,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tolerance-cm", type=float, default=0.01)
     args = ap.parse_args(argv)
-    files = sorted(ASSETS.glob("*.bvh")) if ASSETS.is_dir() else []
-    if not files:
-        print(f"CMU clips not found in {ASSETS}; nothing to measure")
-        return
+    files = CMU_FILES
     tol = args.tolerance_cm / 100.0
     takes = [mocap.drop_tpose(bvh.load(f, length_scale=CMU_TO_METRES)) for f in files]
     first = bvh.load(files[0], length_scale=CMU_TO_METRES)
@@ -112,7 +109,7 @@ def main(argv=None):
             mm = m if fps is None else mocap.resample(m, fps)
             items.append((f.stem, mm.skeleton, mm.pose, mm.fps))
         t0 = time.perf_counter()
-        rep, comp = cz.report(items, tolerance=tol, progress=False)
+        rep, comp = cz.report(items, tolerance=tol)
         t_comp = time.perf_counter() - t0
         t0 = time.perf_counter()
         for c in comp:
@@ -124,7 +121,7 @@ def main(argv=None):
         f16 = np.concatenate([float16_error(sk, p).ravel() for _, sk, p, _ in items])
         # the keyframe method alone, measured in the same run (the previous compressor)
         t0 = time.perf_counter()
-        rep_k, _ = cz.report(items, tolerance=tol, progress=False, method="keys")
+        rep_k, _ = cz.report(items, tolerance=tol, method="keys")
         t_keys = time.perf_counter() - t0
         rate = "120 fps (file)" if fps is None else "24 fps (resampled)"
         print(f"\n== {rate}: {len(items)} clips, {frames} frames ==")

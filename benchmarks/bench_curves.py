@@ -39,7 +39,7 @@ def main():
     n_eval = 20_000
 
     ours_cr = curves.CatmullRom(pts)
-    ours_kb = curves.KochanekBartels(pts, 0.2, -0.3, 0.4)
+    ours_kb = curves.KochanekBartels(pts, tension=0.2, continuity=-0.3, bias=0.4)
     ref_cr = splines.CatmullRom(pts)
     ref_kb = splines.KochanekBartels(pts, tcb=(0.2, -0.3, 0.4))
     g = ours_cr.grid

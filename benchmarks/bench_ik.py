@@ -162,10 +162,12 @@ def main() -> None:
                    [ik.Ball(), ik.Hinge((0, 0, 1)), ik.Ball()])
     th = rng.uniform(-1, 1, (10_000, 7))
     f = arm.forward(th)
-    dt, r = timed(lambda: ik.arm7(arm, f["effector"], f["effector_rotation"], swivel=0.3), 3)
+    dt, r = timed(lambda: ik.arm7(arm, f["effector"], target_rotation=f["effector_rotation"],
+                                  swivel=0.3), 3)
     print(f"arm7 (position + rotation, given swivel): 10^4 solves in {1e3 * dt:.1f} ms, "
           f"max error {r.error.max():.1e}")
-    dt, r = timed(lambda: ik.arm7(arm, f["effector"][:100], f["effector_rotation"][:100],
+    dt, r = timed(lambda: ik.arm7(arm, f["effector"][:100],
+                                  target_rotation=f["effector_rotation"][:100],
                                   swivel="min_change", theta=th[:100]))
     print(f"arm7 swivel='min_change' (360 swivel samples): {1e3 * dt / 100:.2f} ms per solve")
 

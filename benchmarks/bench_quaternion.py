@@ -91,12 +91,12 @@ def main(argv=None) -> int:
     clock = time.process_time if args.clock == "cpu" else time.perf_counter
     rng = np.random.default_rng(0)
 
-    p, q = quat.random(n, rng), quat.random(n, rng)
+    p, q = quat.random(shape=n, rng=rng), quat.random(shape=n, rng=rng)
     v = rng.normal(size=(n, 3))
     t = rng.random(n)
-    keys = quat.random(n + 1, rng)
+    keys = quat.random(shape=n + 1, rng=rng)
     k0, k1 = keys[:-1].copy(), keys[1:].copy()
-    mats = quat.to_matrix(quat.random(n_mat, rng))
+    mats = quat.to_matrix(quat.random(shape=n_mat, rng=rng))
 
     sp, sq = Rotation.from_quat(quat.to_xyzw(p)), Rotation.from_quat(quat.to_xyzw(q))
     s_k0, s_k1 = Rotation.from_quat(quat.to_xyzw(k0)), Rotation.from_quat(quat.to_xyzw(k1))

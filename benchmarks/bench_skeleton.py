@@ -1,6 +1,6 @@
 """Benchmark: load a BVH take and compute world joint positions of every frame.
 
-Three ways, measured in the same run on the CMU clips of ``../shared/assets/bvh``:
+Three ways, measured in the same run on the CMU takes shipped in :mod:`animlib.data`:
 
 - ``animlib``: :func:`animlib.io.bvh.load` + ``Motion.world_positions()`` (vectorised
   forward kinematics: one batched matrix product per depth level of the tree);
@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 from animlib.io import bvh
-from _common import BVH_ASSETS as ASSETS, best_of
+from _common import CMU_FILES, best_of
 
 
 
@@ -65,10 +65,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="best of N for animlib (default 3)")
     args = ap.parse_args(argv)
-    files = sorted(ASSETS.glob("*.bvh"))
-    if not files:
-        print(f"no BVH files in {ASSETS}; nothing to measure")
-        return 0
+    files = CMU_FILES
     try:
         import bvhio  # noqa: F401
         have_bvhio = True

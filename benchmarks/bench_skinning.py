@@ -34,10 +34,11 @@ from pathlib import Path
 
 import numpy as np
 
-os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
+from animlib.viz._headless import configure
 
-from animlib import models  # noqa: E402
+configure(off_screen=True)       # off-screen VTK (EGL) before pyvista is imported
+
+from animlib.lessons import models  # noqa: E402
 from animlib import quaternion as quat  # noqa: E402
 from animlib import skinning as sk  # noqa: E402
 
@@ -145,7 +146,8 @@ def bench_slider(n_target=20_000):
     Measured with pyvista's default 8× multisampling and with it off (on Mesa's
     software rasteriser multisampling is most of the render time).
     """
-    import pyvista as pv
+    from animlib import viz
+    from animlib.viz.scene import pv
 
     rings = 401
     segments = n_target // rings
@@ -154,7 +156,7 @@ def bench_slider(n_target=20_000):
     pals = models.twist_palette(mesh, angles)
     out = {}
     for method, samples in (("dqs", None), ("dqs", 0), ("lbs", 0)):
-        poly = mesh.pyvista()
+        poly = viz.skinned_polydata(mesh)
         pl = pv.Plotter(off_screen=True, window_size=(480, 360))
         if samples is not None:
             pl.ren_win.SetMultiSamples(samples)
@@ -173,18 +175,15 @@ def bench_slider(n_target=20_000):
         key = f"{method}, {'default multisampling' if samples is None else 'no multisampling'}"
         out[key] = (float(np.min(times)), float(np.median(times)))
     # the lessons' own slider view: SliderView.set = skin + render + screenshot + PNG
-    from animlib import view
-
-    sv = view.skinning_comparison(mesh, lambda a: models.twist_palette(mesh, a),
-                                       methods=("dqs",), window_size=(480, 360),
-                                       anti_aliasing=False)
+    sv = viz.skinning_comparison(mesh, lambda a: models.twist_palette(mesh, a),
+                                 methods=("dqs",), window_size=(480, 360), anti_aliasing=False)
     times = []
     for deg in np.linspace(0.0, 180.0, 13):
         t0 = time.perf_counter()
         sv.set(angle=float(deg))
         times.append(time.perf_counter() - t0)
     sv.plotter.close()
-    out["view.skinning_comparison SliderView.set (dqs, PNG included)"] = (
+    out["viz.skinning_comparison SliderView.set (dqs, PNG included)"] = (
         float(np.min(times[1:])), float(np.median(times[1:])))
     return len(mesh.vertices), out
 
@@ -195,7 +194,7 @@ def main():
 
     infl = sk.Influences(joints, w, J)         # validated once, as a per-frame loop would
     flipped = pal.copy()                      # joints more than 180° apart: alignment flips
-    flipped[:, :3, :3] = quat.to_matrix(quat.random(J, np.random.default_rng(1)))
+    flipped[:, :3, :3] = quat.to_matrix(quat.random(shape=J, rng=np.random.default_rng(1)))
     t_lbs, t_dqs, t_log, t_sph, t_lbs_i, t_dqs_i, t_dqs_f = interleaved(
         [lambda m=m: sk.METHODS[m](verts, joints, w, pal)
          for m in ("lbs", "dqs", "log_matrix", "spherical")]

@@ -1,32 +1,23 @@
-"""Shared pytest set-up: headless rendering and the path to the third-party assets."""
+"""Pytest set-up for every test: headless rendering, the baseline-refresh option.
+
+Real data (CMU takes, glTF characters) comes from the package itself: ``animlib.data``.
+"""
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
-import pytest
+from animlib.viz._headless import configure  # the standard library only: no VTK yet
 
-# Off-screen VTK through EGL (Mesa software rendering); skip VTK's X11 attempt.
-os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
-# pyvista's trame backends would try to download VTK WASM at run time.
-os.environ.setdefault("VTK_WASM_DIR_OVERRIDE", tempfile.mkdtemp(prefix="vtk-wasm-"))
+# Off-screen VTK through EGL (Mesa software rendering), every 3D view a picture, and an
+# empty VTK WASM folder (pyvista's trame backend would download it at run time).
+configure(off_screen=True)
 
 import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")  # unit tests only; notebook kernels choose their own backend
 
 REPO = Path(__file__).resolve().parents[1]
-ASSETS = REPO.parent / "shared" / "assets"
-
-
-@pytest.fixture(scope="session")
-def assets() -> Path:
-    """The third-party assets folder (``../shared/assets``); skip when it is absent."""
-    if not ASSETS.is_dir():
-        pytest.skip(f"third-party assets not found at {ASSETS}")
-    return ASSETS
 
 
 def pytest_addoption(parser):
@@ -34,7 +25,8 @@ def pytest_addoption(parser):
         "--refresh-baselines",
         action="store_true",
         default=False,
-        help="image regression: overwrite tests/baseline/*.png with the images drawn now",
+        help="image regression: overwrite tests/baseline/*.png with the images drawn now; "
+        "every figure test then fails (refreshed, nothing compared): re-run to compare",
     )
 
 

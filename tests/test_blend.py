@@ -6,9 +6,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from animlib import blend, models
+from animlib import blend
+from animlib.lessons import models
 from animlib import quaternion as quat
 from animlib.skeleton import Pose, forward_kinematics
+from animlib.testing import assert_same_rotation
+from _pipeline_strategies import poses, unit_quaternions
 
 
 @pytest.fixture(scope="module")
@@ -23,34 +26,67 @@ def clips():
 
 def random_pose(rng, J=5, frames=()):
     lead = tuple(frames) + (J,)
-    return Pose(rng.uniform(0.5, 1.5, lead + (3,)), quat.random(lead, rng) if lead else
-                quat.random(None, rng), rng.normal(size=lead + (3,)))
-
-
-def same_rotation(a, b, tol=1e-12):
-    return np.all(np.abs(np.abs(np.einsum("...i,...i->...", a, b)) - 1) < tol)
+    return Pose(rng.uniform(0.5, 1.5, lead + (3,)), quat.random(shape=lead, rng=rng) if lead else
+                quat.random(rng=rng), rng.normal(size=lead + (3,)))
 
 
 # ----------------------------------------------------------------------------- weights
 
-def test_normalize_weights_sums_to_one_and_validates():
-    w = blend.normalize_weights([[1.0, 0.0], [3.0, 2.0]])
+def test_normalize_blend_weights_sums_to_one_and_validates():
+    w = blend.normalize_blend_weights([[1.0, 0.0], [3.0, 2.0]])
     np.testing.assert_allclose(w.sum(0), 1.0)
     with pytest.raises(ValueError, match=r"weights: negative weight -1.0 at index \[1\]"):
-        blend.normalize_weights([1.0, -1.0])
+        blend.normalize_blend_weights([1.0, -1.0])
     with pytest.raises(ValueError, match="non-finite"):
-        blend.normalize_weights([1.0, np.nan])
+        blend.normalize_blend_weights([1.0, np.nan])
     with pytest.raises(ValueError, match=r"sum to 0 at index \[1\]"):
-        blend.normalize_weights([[1.0, 0.0], [1.0, 0.0]])
+        blend.normalize_blend_weights([[1.0, 0.0], [1.0, 0.0]])
 
 
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.floats(0, 10), min_size=2, max_size=6).filter(lambda w: sum(w) > 1e-3))
 def test_blend_weights_sum_to_one(w):
-    np.testing.assert_allclose(blend.normalize_weights(w).sum(), 1.0)
+    np.testing.assert_allclose(blend.normalize_blend_weights(w).sum(), 1.0)
 
 
 # ----------------------------------------------------------------------------- lerp
+
+@settings(max_examples=40, deadline=None)
+@given(poses(3, (2,), scaled=True), poses(3, (2,), scaled=True), st.floats(0.0, 1.0),
+       st.sampled_from(["nlerp", "slerp"]))
+def test_lerp_pose_property_ends_rotations_and_translation(a, b, t, method):
+    p = blend.lerp_pose(a, b, t, method=method)
+    np.testing.assert_allclose(np.linalg.norm(p.rotation, axis=-1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(p.translation, (1 - t) * a.translation + t * b.translation,
+                               atol=1e-12)
+    # the shortest arc: the blend is no farther from a than b is (q ≡ −q)
+    ab = quat.angle_between(a.rotation, b.rotation)
+    assert np.all(quat.angle_between(a.rotation, p.rotation) <= ab + 1e-9)
+    assert np.all(quat.angle_between(p.rotation, b.rotation) <= ab + 1e-9)
+    if method == "slerp":   # constant angular speed: the angle from a is t times the whole
+        np.testing.assert_allclose(quat.angle_between(a.rotation, p.rotation), t * ab,
+                                   atol=1e-7)
+    p0, p1 = blend.lerp_pose(a, b, 0.0, method=method), blend.lerp_pose(a, b, 1.0, method=method)
+    assert np.array_equal(p0.rotation, a.rotation) and np.array_equal(p1.scale, b.scale)
+    assert_same_rotation(p1.rotation, b.rotation, atol=0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(poses(4, (2,)), st.lists(st.floats(0.0, 5.0), min_size=3, max_size=3)
+       .filter(lambda w: sum(w) > 1e-3), unit_quaternions())
+def test_blend_poses_property_invariant_under_a_common_rotation(base, w, g):
+    """Rotating every input by the same g on the left rotates the blend by g (the blend
+    commutes with a change of the parent frame), and the weights are convex."""
+    inputs = [base.replace(rotation=quat.mul(quat.from_axis_angle([0, 0, 1], 0.3 * k),
+                                             base.rotation)) for k in range(3)]
+    out = blend.blend_poses(inputs, w)
+    turned = blend.blend_poses([p.replace(rotation=quat.mul(g, p.rotation)) for p in inputs], w)
+    assert_same_rotation(turned.rotation, quat.mul(g, out.rotation), atol=1e-9)
+    wn = np.asarray(w) / np.sum(w)
+    np.testing.assert_allclose(out.translation, sum(wk * p.translation
+                                                    for wk, p in zip(wn, inputs, strict=True)),
+                               atol=1e-12)
+
 
 def test_lerp_pose_ends_exact_and_midpoint():
     rng = np.random.default_rng(0)
@@ -60,7 +96,8 @@ def test_lerp_pose_ends_exact_and_midpoint():
         p1 = blend.lerp_pose(a, b, 1.0, method=method)
         assert np.array_equal(p0.rotation, a.rotation) and np.array_equal(p0.translation,
                                                                          a.translation)
-        assert same_rotation(p1.rotation, b.rotation) and np.array_equal(p1.scale, b.scale)
+        assert_same_rotation(p1.rotation, b.rotation)
+        assert np.array_equal(p1.scale, b.scale)
     m = blend.lerp_pose(a, b, 0.5)
     np.testing.assert_allclose(m.translation, 0.5 * (a.translation + b.translation))
 
@@ -105,10 +142,10 @@ def test_blend_poses_two_way_is_nlerp_and_one_hot_is_the_input():
     a, b, c = (random_pose(rng, frames=(6,)) for _ in range(3))
     two = blend.blend_poses([a, b], [0.25, 0.75])
     ref = blend.lerp_pose(a, b, 0.75)
-    assert same_rotation(two.rotation, ref.rotation)   # the same rotation (q or −q)
+    assert_same_rotation(two.rotation, ref.rotation)   # the same rotation (q or −q)
     np.testing.assert_allclose(two.translation, ref.translation, atol=1e-12)
     one = blend.blend_poses([a, b, c], [0.0, 0.0, 2.0])
-    assert same_rotation(one.rotation, c.rotation)
+    assert_same_rotation(one.rotation, c.rotation)
     np.testing.assert_allclose(one.translation, c.translation, atol=1e-15)
 
 
@@ -133,7 +170,7 @@ def test_blend_poses_never_cancels_with_shortest_path():
     a = Pose(np.ones((J, 3)), q[None], np.zeros((J, 3)))
     b = a.replace(rotation=-q[None])
     p = blend.blend_poses([a, b], [0.5, 0.5])
-    assert same_rotation(p.rotation, a.rotation)
+    assert_same_rotation(p.rotation, a.rotation)
     with pytest.raises(ValueError, match="cancel"):
         blend.blend_poses([a, b], [0.5, 0.5], shortest=False)
 
@@ -161,7 +198,7 @@ def test_mask_weight_zero_returns_the_base_exactly(sk, clips):
     p1 = blend.masked(base, over, upper, 1.0)
     legs = upper == 0
     assert np.array_equal(p1.rotation[:, legs], base.rotation[:, legs])
-    assert same_rotation(p1.rotation[:, ~legs], over.rotation[:, ~legs])
+    assert_same_rotation(p1.rotation[:, ~legs], over.rotation[:, ~legs])
 
 
 def test_joint_mask(sk):
@@ -176,13 +213,11 @@ def test_joint_mask(sk):
 
 # ----------------------------------------------------------------------------- additive
 
-@settings(max_examples=30, deadline=None)
-@given(st.integers(0, 2**31 - 1))
-def test_adding_the_difference_to_its_reference_gives_the_pose_back(seed):
-    rng = np.random.default_rng(seed)
-    pose, ref = random_pose(rng, frames=(3,)), random_pose(rng)
+@settings(max_examples=40, deadline=None)
+@given(poses(5, (3,), scaled=True), poses(5, scaled=True))
+def test_adding_the_difference_to_its_reference_gives_the_pose_back(pose, ref):
     back = blend.add(ref, blend.difference(pose, ref))
-    assert same_rotation(back.rotation, pose.rotation, 1e-10)
+    assert_same_rotation(back.rotation, pose.rotation, atol=1e-10)
     np.testing.assert_allclose(back.translation, pose.translation, atol=1e-12)
     np.testing.assert_allclose(back.scale, pose.scale, rtol=1e-12)
 
@@ -277,12 +312,12 @@ def test_blend_space_returns_each_samples_own_clip_at_its_point(sk, clips):
     for n, (x, z) in zip(names, pts, strict=True):
         p = tree.pose(ph, {"vx": x, "vz": z})
         ref = clips[n].sample_phase(ph, sk)
-        assert same_rotation(p.rotation, ref.rotation, 1e-12)
+        assert_same_rotation(p.rotation, ref.rotation, atol=1e-12)
         np.testing.assert_allclose(p.translation, ref.translation, atol=1e-12)
     one = blend.BlendSpace1D([blend.ClipNode(clips["walk"], sk), blend.ClipNode(clips["run"], sk)],
                              [1.3, 3.5], "speed")
     p = one.pose(ph, {"speed": 3.5})
-    assert same_rotation(p.rotation, clips["run"].sample_phase(ph, sk).rotation, 1e-12)
+    assert_same_rotation(p.rotation, clips["run"].sample_phase(ph, sk).rotation, atol=1e-12)
 
 
 def test_blend_space_many_characters_in_one_call(sk, clips):
@@ -347,20 +382,20 @@ def test_mask_and_additive_nodes(sk, clips):
 @pytest.mark.parametrize("curve", blend.CURVES)
 def test_crossfade_weight_curves(curve):
     t = np.linspace(-1, 3, 401)
-    w = blend.crossfade_weight(t, 0.5, 1.0, curve)
+    w = blend.crossfade_weight(t, 0.5, 1.0, curve=curve)
     assert np.all(np.diff(w) >= -1e-15) and w[0] == 0 and w[-1] == 1
-    assert blend.crossfade_weight(1.0, 0.5, 1.0, curve) == pytest.approx(0.5)
+    assert blend.crossfade_weight(1.0, 0.5, 1.0, curve=curve) == pytest.approx(0.5)
     if curve != "linear":  # zero slope at both ends
         eps = 1e-4
-        assert blend.crossfade_weight(0.5 + eps, 0.5, 1.0, curve) < 1e-6
-        assert blend.crossfade_weight(1.5 - eps, 0.5, 1.0, curve) > 1 - 1e-6
+        assert blend.crossfade_weight(0.5 + eps, 0.5, 1.0, curve=curve) < 1e-6
+        assert blend.crossfade_weight(1.5 - eps, 0.5, 1.0, curve=curve) > 1 - 1e-6
 
 
 def test_crossfade_validation():
     with pytest.raises(ValueError, match="duration"):
         blend.crossfade_weight(0.0, 0.0, 0.0)
     with pytest.raises(ValueError, match="curve"):
-        blend.crossfade_weight(0.0, 0.0, 1.0, "cubic")
+        blend.crossfade_weight(0.0, 0.0, 1.0, curve="cubic")
     with pytest.raises(ValueError, match="mode"):
         blend.Transition(models.walk(), models.run(), 0.0, 1.0, mode="inertial")
 
@@ -372,7 +407,7 @@ def test_crossfade_is_continuous_and_exact_at_both_ends(sk, clips, mode):
     before = np.linspace(0, 0.6, 7)
     p = tr.sample(before)
     ref = walk.evaluate(before)
-    assert same_rotation(p.rotation, ref.rotation, 1e-12)
+    assert_same_rotation(p.rotation, ref.rotation, atol=1e-12)
     # continuity: small time steps give small pose steps everywhere, also at the ends
     t = np.linspace(0.0, 1.6, 1601)
     q = tr.sample(t).rotation
@@ -388,7 +423,7 @@ def test_crossfade_is_continuous_and_exact_at_both_ends(sk, clips, mode):
         refb = run.pose(tr.phase(after))
     else:
         refb = run.evaluate(after - 0.6)
-    assert same_rotation(pa.rotation, refb.rotation, 1e-12)
+    assert_same_rotation(pa.rotation, refb.rotation, atol=1e-12)
 
 
 def test_sync_phase_is_monotone_across_the_transition(clips):
@@ -452,11 +487,11 @@ def test_checker_difference_pose_verdicts():
 # ----------------------------------------------------------------------------- views
 
 def test_pose_explorer_follows_its_sliders(sk, clips):
-    from animlib import view_blend
+    from animlib import viz
 
     tree = blend.BlendSpace1D([blend.ClipNode(clips["walk"], sk), blend.ClipNode(clips["run"], sk)],
                               [1.3, 3.5], "speed")
-    v = view_blend.pose_explorer(
+    v = viz.pose_explorer(
         sk, lambda speed, phase: tree.pose(phase, {"speed": speed}),
         {"speed": (1.3, 3.5, 1.3, 0.1), "phase": (0.0, 1.0, 0.25, 0.05)},
         ghost_fn=lambda speed, phase: sk.bind, label=lambda speed, phase: f"{speed:.1f} m/s",
@@ -466,16 +501,16 @@ def test_pose_explorer_follows_its_sliders(sk, clips):
     assert v.image.shape == first.shape and (v.image != first).any()
     assert v.label.value == "3.5 m/s"
     with pytest.raises(ValueError, match="single Pose"):
-        view_blend.pose_explorer(sk, lambda a: sk.rest_pose(2), {"a": (0, 1, 0, 0.1)},
+        viz.pose_explorer(sk, lambda a: sk.rest_pose(shape=2), {"a": (0, 1, 0, 0.1)},
                                  jupyter_backend="static")
 
 
 def test_error_scene_renders(sk):
-    from animlib import view, view_blend
+    from animlib import viz
 
     m = sk.bind_matrices()
     m2 = m.copy()
     m2[:, 0, 3] += 1e-3
-    p = view_blend.error_scene(sk, m, m2, np.linspace(0, 2e-3, sk.n_joints), tolerance=1e-3)
-    img = view.screenshot(p)
+    p = viz.error_scene(sk, m, m2, np.linspace(0, 2e-3, sk.n_joints), tolerance=1e-3)
+    img = viz.screenshot(p)
     assert img.ndim == 3 and img.std() > 0

@@ -4,7 +4,7 @@ JupyterLab is served on 127.0.0.1 (a free port, a random token) from a temporary
 of ``notebooks/`` (so autosave never writes outputs into the repository), and Debian's
 ``/usr/bin/chromium`` is driven headless by the ``playwright`` package (never
 ``playwright install``). For every lesson whose code makes a slider (``interact``,
-``*Slider``, ``widgets.``, an ``animlib.view`` ``*_explorer(`` or ``*_player(``): open
+``*Slider``, ``widgets.``, an ``animlib.viz`` ``*_explorer(`` or ``*_player(``): open
 ``/lab/tree/<nb>?reset``, *Run -> Run All Cells*, wait until the kernel is idle, check
 that no cell raised, then for each slider (up to ``MAX_SLIDERS`` per lesson) press arrow
 keys on its handle and compare screenshots of its cell's output (sliders masked): the
@@ -26,7 +26,7 @@ import nbformat
 import numpy as np
 import pytest
 
-from animlib.site import kernel_env
+from animlib.lessons.site import kernel_env
 from jupyterlab_harness import chromium, jupyterlab, require_browser
 
 pytestmark = pytest.mark.browser
@@ -34,7 +34,7 @@ pytestmark = pytest.mark.browser
 REPO = Path(__file__).resolve().parents[1]
 NOTEBOOKS = REPO / "notebooks"
 ARTIFACTS = REPO / "tests" / "artifacts" / "browser"
-# interact, FloatSlider..., ipywidgets used directly, or animlib.view's slider explorers
+# interact, FloatSlider..., ipywidgets used directly, or animlib.viz's slider explorers
 SLIDER_CODE = re.compile(r"\binteract(?:ive)?\b|\w*Slider\w*\b|\bwidgets\.|_(?:explorer|player)\(")
 MAX_SLIDERS = 2  # per lesson: each costs a few seconds of kernel rendering
 CHANGED_FRACTION = 0.002  # of the output area's pixels

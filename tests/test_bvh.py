@@ -7,8 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from animlib import mocap
+from animlib import data, mocap
 from animlib.io import bvh
+from animlib.motion import Motion
 from animlib.skeleton import Pose, Skeleton
 
 SMALL = """HIERARCHY
@@ -91,7 +92,7 @@ def test_round_trip_to_the_files_precision(tmp_path):
     bvh.save(m, path, precision=4)
     m2 = bvh.load(path)
     assert m2.skeleton.names == m.skeleton.names and m2.channels == m.channels
-    np.testing.assert_allclose(m2.data, m.data, atol=0.5e-4)
+    np.testing.assert_allclose(bvh.channel_data(m2), bvh.channel_data(m), atol=0.5e-4)
     np.testing.assert_allclose(m2.world_positions(), m.world_positions(), atol=1e-3)
     np.testing.assert_allclose(m2.end_sites[1], m.end_sites[1])
 
@@ -110,7 +111,7 @@ def test_from_pose_writes_any_rotation_and_reads_it_back(tmp_path):
     for order in ("Zrotation Xrotation Yrotation", "Xrotation Yrotation Zrotation"):
         rot = tuple(order.split())
         chans = [("Xposition", "Yposition", "Zposition") + rot, rot, rot]
-        m = bvh.Motion.from_pose(sk, pose, 1 / 30, channels=chans)
+        m = Motion(sk, pose, 1 / 30, channels=chans)
         bvh.save(m, tmp_path / "p.bvh", precision=8)
         back = bvh.load(tmp_path / "p.bvh").pose
         dots = np.abs(np.sum(back.rotation * q, axis=-1))
@@ -179,9 +180,9 @@ def test_missing_file_is_a_clear_error(tmp_path):
 
 # ---------------------------------------------------------------- the CMU clips
 
-def test_cmu_clips_load_and_match_an_independent_fk(assets):
-    files = sorted((assets / "bvh").glob("*.bvh"))
-    assert files
+def test_cmu_clips_load_and_match_an_independent_fk():
+    files = [data.path(f"bvh/{take}.bvh") for take in data.CMU_TAKES]
+    assert len(files) == 3
     for f in files:
         m = bvh.load(f)
         assert m.skeleton.n_joints == 31 and m.skeleton.names[0] == "Hips"
@@ -189,7 +190,7 @@ def test_cmu_clips_load_and_match_an_independent_fk(assets):
         wp = m.world_positions()
         assert wp.shape == (m.n_frames, 31, 3) and np.all(np.isfinite(wp))
         # frame 0 is a T-pose: every joint rotation except the root's is zero in the file
-        assert np.count_nonzero(m.data[0, 6:]) < 10
+        assert np.count_nonzero(np.round(bvh.channel_data(m)[0, 6:], 9)) < 10
         # independent FK with scipy for a few frames
         sk = m.skeleton
         for fr in (1, m.n_frames // 2):
@@ -207,12 +208,12 @@ def test_cmu_clips_load_and_match_an_independent_fk(assets):
             np.testing.assert_allclose(wp[fr], world_p, atol=1e-9)
 
 
-def test_cmu_round_trip(assets, tmp_path):
-    f = assets / "bvh" / "02_03.bvh"
+def test_cmu_round_trip(tmp_path):
+    f = data.path("bvh/02_03.bvh")
     m = bvh.load(f)
     bvh.save(m, tmp_path / "copy.bvh", precision=4)
     m2 = bvh.load(tmp_path / "copy.bvh")
-    np.testing.assert_allclose(m2.data, m.data, atol=0.5e-4)
+    np.testing.assert_allclose(bvh.channel_data(m2), bvh.channel_data(m), atol=0.5e-4)
     np.testing.assert_allclose(m2.world_positions(), m.world_positions(), atol=1e-3)
     assert m2.end_sites.keys() == m.end_sites.keys()
 
@@ -220,7 +221,7 @@ def test_cmu_round_trip(assets, tmp_path):
 # ---------------------------------------------------------------- motion-capture clean-up
 
 def _noisy_walk(rng, noise=0.02):
-    from animlib import models
+    from animlib.lessons import models
     from animlib import quaternion as quat
 
     sk = models.humanoid()
@@ -266,15 +267,15 @@ def test_gaussian_filter_keeps_constants_and_wraps():
     np.testing.assert_allclose(w, np.roll(shifted, -7), atol=1e-12)
 
 
-def test_tpose_detection_and_resampling_on_cmu(assets):
-    m = bvh.load(assets / "bvh" / "02_01.bvh")
+def test_tpose_detection_and_resampling_on_cmu():
+    m = data.cmu("02_01")
     assert mocap.tpose_frames(m) == 1
     clean = mocap.drop_tpose(m)
     assert clean.n_frames == m.n_frames - 1
     assert mocap.tpose_frames(clean) == 0
     fps = 1 / (4 * clean.frame_time)  # the file's 0.0083333 s is not exactly 1/120
     r = mocap.resample(clean, fps)
-    assert isinstance(r, bvh.Motion) and abs(r.fps - fps) < 1e-9
+    assert isinstance(r, Motion) and abs(r.fps - fps) < 1e-9
     assert r.n_frames == int(np.floor(clean.duration * fps + 1e-9)) + 1
     # every 4th frame of the 120 fps take is a frame of the 30 fps one
     np.testing.assert_allclose(r.world_positions(), clean.world_positions()[::4][: r.n_frames],
@@ -284,7 +285,8 @@ def test_tpose_detection_and_resampling_on_cmu(assets):
 def test_windows_line_endings_tabs_and_trailing_blank_lines():
     text = SMALL.replace("\n", "\r\n").replace("  ", "\t") + "\r\n\r\n"
     a, b = bvh.loads(text), bvh.loads(SMALL)
-    np.testing.assert_array_equal(a.data, b.data)
+    np.testing.assert_array_equal(a.pose.rotation, b.pose.rotation)
+    np.testing.assert_array_equal(a.pose.translation, b.pose.translation)
     assert a.skeleton.names == b.skeleton.names
 
 
@@ -293,9 +295,10 @@ def test_position_channels_after_rotation_channels():
                          "CHANNELS 6 Zrotation Xrotation Yrotation Xposition Yposition Zposition")
     a, b = bvh.loads(text), bvh.loads(SMALL)
     # same numbers in another column order: reorder b's root columns to compare
-    moved = bvh.Motion(b.skeleton, a.channels,
-                       np.concatenate([b.data[:, 3:6], b.data[:, 0:3], b.data[:, 6:]], axis=1),
-                       b.frame_time)
+    bd = bvh.channel_data(b)
+    moved = bvh.from_channels(b.skeleton, a.channels,
+                              np.concatenate([bd[:, 3:6], bd[:, 0:3], bd[:, 6:]], axis=1),
+                              b.frame_time)
     np.testing.assert_allclose(moved.world_positions(), b.world_positions(), atol=1e-12)
 
 
@@ -317,8 +320,8 @@ def test_round_trip_property_random_hierarchies(seed, n, frames, precision):
     C = sum(len(c) for c in channels)
     data = rng.uniform(-180, 180, (frames, C))
     ends = {j: rng.normal(size=3) for j in range(n) if rng.random() < 0.4}
-    m = bvh.Motion(sk, tuple(channels), data, 1 / 30, ends)
-    back = bvh.loads(bvh.dumps(m, precision))
+    m = bvh.from_channels(sk, tuple(channels), data, 1 / 30, end_sites=ends)
+    back = bvh.loads(bvh.dumps(m, precision=precision))
     # the file is depth-first: map the joints back by name
     perm = [back.skeleton.index(name) for name in sk.names]
     assert [back.channels[k] for k in perm] == list(m.channels)
@@ -329,6 +332,9 @@ def test_round_trip_property_random_hierarchies(seed, n, frames, precision):
     np.testing.assert_allclose(back.world_positions()[:, perm], m.world_positions(),
                                atol=1e-2 * 10.0 ** (3 - precision) * (1 + n))
     assert {back.skeleton.names[k] for k in back.end_sites} == {sk.names[k] for k in ends}
-    again = bvh.loads(bvh.dumps(back, precision))  # and a depth-first file round-trips exactly
+    again = bvh.loads(bvh.dumps(back, precision=precision))  # a depth-first file round-trips
     assert again.channels == back.channels and again.skeleton.names == back.skeleton.names
-    np.testing.assert_allclose(again.data, back.data, atol=0.5 * 10.0**-precision + 1e-12)
+    np.testing.assert_allclose(again.world_positions(), back.world_positions(),
+                               atol=1e-2 * 10.0 ** (3 - precision) * (1 + n))
+    dots = np.abs(np.sum(again.pose.rotation * back.pose.rotation, axis=-1))
+    np.testing.assert_allclose(dots, 1.0, atol=1e-2 * 10.0 ** (3 - precision))

@@ -430,7 +430,7 @@ def test_lesson_checkers_exist():
 @given(st.floats(0.0, np.pi), st.integers(0, 2**31 - 1))
 def test_angle_error_is_the_rotation_angle_and_ignores_sign(theta, seed):
     rng = np.random.default_rng(seed)
-    q = quat.random(None, rng)
+    q = quat.random(rng=rng)
     axis = rng.normal(size=3)
     r = quat.mul(q, quat.from_axis_angle(axis, theta))
     assert metrics.angle_error(q, r) == pytest.approx(theta, abs=1e-7)

@@ -7,17 +7,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from animlib import quaternion as quat
-from animlib.clip import INTERPOLATIONS, Clip, Track, align_signs
+from animlib.clip import INTERPOLATIONS, Clip, Track
 from animlib.skeleton import Pose, Skeleton
+from animlib.testing import assert_same_rotation
 
 
 def unit(rng, shape):
     q = rng.normal(size=tuple(shape) + (4,))
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
-
-
-def same_rotation(a, b, atol=1e-9):
-    return np.all(np.abs(np.abs(np.sum(a * b, axis=-1)) - 1) < atol)
 
 
 @settings(max_examples=25, deadline=None)
@@ -37,7 +34,7 @@ def test_rotation_sampling_at_keys_returns_keys(interp):
     times = np.array([0.0, 0.3, 1.0, 1.2, 2.0])
     q = unit(rng, (5, 4))
     tr = Track(times, q, interp, rotation=True)
-    assert same_rotation(tr.sample(times), q)
+    assert_same_rotation(tr.sample(times), q)
 
 
 def test_step_holds_previous_key():
@@ -97,9 +94,22 @@ def test_hermite_with_given_tangents():
 
 
 def test_sampling_is_vectorised_over_time_shape():
-    tr = Track([0, 1, 2], np.zeros((3, 4, 2)))
-    assert tr.sample(np.zeros((5, 6))).shape == (5, 6, 4, 2)
-    assert tr.sample(0.5).shape == (4, 2)
+    rng = np.random.default_rng(7)
+    times = np.array([0.0, 0.7, 2.0])
+    values = rng.normal(size=(3, 4, 2))
+    t = rng.uniform(-0.5, 2.5, (5, 6))  # also before the first and after the last key
+    lin, step = Track(times, values), Track(times, values, "step")
+    out = lin.sample(t)
+    assert out.shape == (5, 6, 4, 2)
+    assert lin.sample(0.5).shape == (4, 2)
+    # every channel against numpy's own piecewise-linear interpolation (ends held)
+    ref = np.stack([np.stack([np.interp(t, times, values[:, i, j]) for j in range(2)], -1)
+                    for i in range(4)], -2)
+    np.testing.assert_allclose(out, ref, atol=1e-12)
+    np.testing.assert_allclose(lin.sample(0.35), 0.5 * (values[0] + values[1]), atol=1e-12)
+    # step: the last key at or before t
+    k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, 2)
+    np.testing.assert_array_equal(step.sample(t), values[k])
 
 
 def test_single_key_is_constant():
@@ -126,17 +136,6 @@ def test_track_rejects_bad_input(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Track(**kwargs)
 
-
-def test_align_signs_makes_neighbours_positive():
-    rng = np.random.default_rng(4)
-    q = unit(rng, (50, 3))
-    flipped = q * np.where(rng.random((50, 3, 1)) < 0.5, -1, 1)
-    a = align_signs(flipped, axis=0)
-    assert np.all(np.sum(a[1:] * a[:-1], axis=-1) >= 0)
-    assert same_rotation(a, q)
-
-
-# ---------------------------------------------------------------- Clip
 
 def two_joint_clip(loop=False):
     names = ("root", "arm")
@@ -201,7 +200,7 @@ def test_dense_round_trip():
     np.testing.assert_allclose(t2, times, atol=1e-12)
     np.testing.assert_allclose(back.translation, pose.translation, atol=1e-12)
     np.testing.assert_allclose(back.scale, pose.scale, atol=1e-12)
-    assert same_rotation(back.rotation, pose.rotation)
+    assert_same_rotation(back.rotation, pose.rotation)
     assert set(INTERPOLATIONS) >= {"step", "linear", "slerp", "cubic"}
 
 

@@ -1,4 +1,6 @@
-"""Tests of animlib.compress: shell metric, quantisation, key reduction, compress/sample, report."""
+"""Tests of animlib.compress: shell metric, quantisation, key reduction, compress/sample, report.
+
+The package re-exports its public API, so the tests use ``cz.<name>`` only."""
 from __future__ import annotations
 
 import numpy as np
@@ -7,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from animlib import compress as cz
-from animlib import models
+from animlib.lessons import models
 from animlib import quaternion as quat
 from animlib.skeleton import Pose
 
@@ -26,7 +28,7 @@ def walk_dense(sk):
 
 
 def test_shell_error_zero_for_equal_poses_and_rotation_lever(sk):
-    p = sk.rest_pose((3,))
+    p = sk.rest_pose(shape=(3,))
     assert np.all(cz.shell_error(sk, p, p) == 0)
     # turning the root by a small angle moves a vertex at distance r by about angle · r
     a = 1e-4
@@ -42,7 +44,7 @@ def test_shell_error_zero_for_equal_poses_and_rotation_lever(sk):
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 2**31 - 1), st.integers(6, 20))
 def test_smallest_three_round_trip_error_bound(seed, bits):
-    q = quat.random(200, np.random.default_rng(seed))
+    q = quat.random(shape=200, rng=np.random.default_rng(seed))
     back = cz.dequantize_rotations(*cz.quantize_rotations(q, bits), bits)
     step = np.sqrt(2) / ((1 << bits) - 1)
     # each stored component is off by at most step/2; the angle by ~ 2·√3·step/2 (+ the
@@ -117,10 +119,10 @@ def test_sample_between_frames_and_clamped(sk, walk_dense):
 
 
 def test_constant_channels_cost_nothing_per_frame(sk):
-    pose = sk.rest_pose((100,))
+    pose = sk.rest_pose(shape=(100,))
     c = cz.compress(sk, pose, 30.0)
     assert not c.streams and c.max_error < 1e-6
-    c2 = cz.compress(sk, sk.rest_pose((1000,)), 30.0)
+    c2 = cz.compress(sk, sk.rest_pose(shape=(1000,)), 30.0)
     assert c2.nbytes() == c.nbytes()
 
 
@@ -132,18 +134,58 @@ def test_compress_validates(sk, walk_dense):
     with pytest.raises(ValueError, match="at least 2 frames"):
         cz.compress(sk, walk_dense[:1], 60.0)
     with pytest.raises(ValueError, match="pose"):
-        cz.compress(sk, Pose.identity(3, frames=(5,)), 60.0)
+        cz.compress(sk, Pose.identity(3, shape=(5,)), 60.0)
 
 
-def test_report_totals_and_progress(sk):
+def test_report_totals_and_progress(sk, capsys):
     calls = []
     items = [(n, sk, models.clips()[n].to_dense(30.0, sk)[1], 30.0) for n in ("walk", "wave")]
-    rep, comp = cz.report(items, tolerance=1e-3, progress=lambda i, n: calls.append((i, n)))
-    assert calls == [(1, "walk"), (2, "wave")]
+    rep, comp = cz.report(items, tolerance=1e-3,
+                          progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(1, 2), (2, 2)]                  # progress(done, total) after each clip
     assert rep.raw_bytes == sum(c.raw_nbytes() for c in comp)
     assert rep.compressed_bytes == sum(c.nbytes() for c in comp)
     assert rep.max_error <= 1e-3 and rep.p99_error <= rep.max_error
     assert "total" in str(rep) and len(rep.rows) == 2
+    row = rep.rows[1]
+    assert isinstance(row, cz.ReportRow) and row.name == "wave" and row.method == comp[1].method
+    assert (row.compressed_bytes, row.n_frames) == (comp[1].nbytes(), comp[1].n_frames)
+    # no callback, no output: presentation is the caller's (animlib.viz.progress_bar)
+    cz.report(items[:1], tolerance=1e-2)
+    assert capsys.readouterr() == ("", "")
+
+
+def test_progress_bar_outside_jupyter_writes_one_line(capsys):
+    from animlib.viz.progress import progress_bar
+
+    bar = progress_bar(description="clips")
+    for i in range(4):
+        bar(i, 3)
+    err = capsys.readouterr().err
+    assert err.endswith("clips 3/3   \n") and err.count("\n") == 1
+
+
+def test_compressed_clip_and_report_declare_every_field(sk, walk_dense):
+    import dataclasses
+
+    for method in ("keys", "segments"):
+        c = cz.compress(sk, walk_dense[:40], 60.0, tolerance=1e-3, method=method,
+                        rebalance=False)
+        assert set(vars(c)) == {f.name for f in dataclasses.fields(cz.CompressedClip)}
+        assert c.method == method and c.errors.shape == (40, sk.n_joints)
+    assert c.bit_rates.shape == (len(c.components), 1)          # one segment of 256 frames
+    assert dataclasses.is_dataclass(cz.Report) and dataclasses.is_dataclass(cz.ReportRow)
+
+
+def test_options_are_keyword_only(sk):
+    p = sk.rest_pose(shape=(2,))
+    with pytest.raises(TypeError):
+        cz.shell_error(sk, p, p, 0.03)
+    with pytest.raises(TypeError):
+        cz.compress(sk, p, 30.0, 1e-4)
+    with pytest.raises(TypeError):
+        cz.quantize_range(np.zeros((2, 3)), 8, 0.0)
+    assert cz.shell_error(sk, p, p, shell_distance=0.1).shape == (2, sk.n_joints)
 
 
 def test_checker_smallest_three_verdicts():
@@ -231,16 +273,15 @@ def _independent_shell_error(skel, raw, lossy, distance=0.03):
     return np.linalg.norm(np.einsum("...ij,jk->...ik", (a - b)[..., :3, :], verts), axis=-2)
 
 
-def _cmu(assets, name, fps=None):
-    from animlib import mocap
-    from animlib.io import bvh
+def _cmu(name, fps=None):
+    from animlib import data, mocap
 
-    m = mocap.drop_tpose(bvh.load(assets / "bvh" / f"{name}.bvh", length_scale=CMU_TO_METRES))
+    m = mocap.drop_tpose(data.cmu(name, length_scale=CMU_TO_METRES))
     return m if fps is None else mocap.resample(m, fps)
 
 
-def test_cmu_take_at_120fps_reaches_acl_ratio_within_the_max_error(assets):
-    m = _cmu(assets, "02_03")
+def test_cmu_take_at_120fps_reaches_acl_ratio_within_the_max_error():
+    m = _cmu("02_03")
     c = cz.compress(m.skeleton, m.pose, m.fps, tolerance=1e-4, method="segments")
     err = _independent_shell_error(m.skeleton, m.pose, c.decompress())
     assert err.max() <= 1e-4                 # fails if any vertex of any frame is off by more
@@ -257,8 +298,8 @@ def test_cmu_take_at_120fps_reaches_acl_ratio_within_the_max_error(assets):
 
 
 @pytest.mark.parametrize("name", ["02_01", "02_03", "02_04"])
-def test_cmu_takes_at_24fps_keep_the_error_bound(assets, name):
-    m = _cmu(assets, name, fps=24.0)
+def test_cmu_takes_at_24fps_keep_the_error_bound(name):
+    m = _cmu(name, fps=24.0)
     c = cz.compress(m.skeleton, m.pose, m.fps, tolerance=1e-4, method="segments",
                     rebalance=False)
     err = _independent_shell_error(m.skeleton, m.pose, c.decompress())

@@ -5,10 +5,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from scipy.integrate import quad
 
+import _strategies as S
 from animlib import curves
 from animlib import quaternion as quat
+from animlib.testing import assert_same_rotation
 
 RNG = np.random.default_rng(20261213)
 EPS = 1e-7
@@ -86,7 +89,7 @@ def test_hermite_basis_bad_derivative():
 @pytest.mark.parametrize("grid", [None, [0.0, 0.5, 2.0, 2.25, 4.0]])
 def test_hermite_interpolates_points_and_tangents(grid):
     p, m = random_points(5, 3, 1), random_points(5, 3, 2)
-    c = curves.Hermite(p, m, grid)
+    c = curves.Hermite(p, m, grid=grid)
     g = c.grid
     np.testing.assert_allclose(c.evaluate(g), p, atol=1e-13)
     np.testing.assert_allclose(c.evaluate(g, 1), m, atol=1e-12)
@@ -104,7 +107,7 @@ def test_hermite_single_segment_is_lecture_formula():
 
 
 def test_hermite_second_derivative_by_finite_differences():
-    c = curves.Hermite(random_points(4, 2, 3), random_points(4, 2, 4), [0, 1, 3, 3.5])
+    c = curves.Hermite(random_points(4, 2, 3), random_points(4, 2, 4), grid=[0, 1, 3, 3.5])
     t = np.array([0.3, 1.7, 3.2])
     h = 1e-5
     fd = (c.evaluate(t + h, 1) - c.evaluate(t - h, 1)) / (2 * h)
@@ -189,7 +192,7 @@ def test_catmull_rom_user_end_points():
 def test_closed_curve_closes_smoothly():
     p = random_points(5, 2, 9)
     for c in (curves.CatmullRom(p, closed=True, alpha=0.5),
-              curves.KochanekBartels(p, 0.2, 0.0, -0.3, closed=True)):
+              curves.KochanekBartels(p, tension=0.2, continuity=0.0, bias=-0.3, closed=True)):
         g0, g1 = c.grid[0], c.grid[-1]
         np.testing.assert_allclose(c.evaluate(g0), c.evaluate(g1), atol=1e-12)
         np.testing.assert_allclose(c.evaluate(g0, 1), c.evaluate(g1, 1), atol=1e-12)
@@ -254,7 +257,7 @@ def test_catmull_rom_bad_input():
 @pytest.mark.parametrize("closed", [False, True])
 def test_kb_zero_tcb_is_catmull_rom(closed):
     p = random_points(6, 3, 11)
-    kb = curves.KochanekBartels(p, 0, 0, 0, closed=closed)
+    kb = curves.KochanekBartels(p, tension=0, continuity=0, bias=0, closed=closed)
     cr = curves.CatmullRom(p, closed=closed)
     t = np.linspace(0, cr.grid[-1], 97)
     for d in (0, 1, 2):
@@ -266,7 +269,7 @@ def test_kb_lecture_formulas_per_key():
     T = np.array([0.1, -0.5, 0.3, 0.9, 0.0])
     C = np.array([0.0, 0.4, -0.7, 0.2, 0.0])
     B = np.array([0.2, 0.0, 0.6, -0.9, 0.0])
-    kb = curves.KochanekBartels(p, T, C, B)
+    kb = curves.KochanekBartels(p, tension=T, continuity=C, bias=B)
     i = np.arange(1, 4)
     back, fwd = p[i] - p[i - 1], p[i + 1] - p[i]
     t_, c_, b_ = T[i, None], C[i, None], B[i, None]
@@ -288,16 +291,15 @@ def test_kb_continuity_breaks_c1_only_where_nonzero():
 
 
 @settings(max_examples=30, deadline=None)
-@given(st.integers(0, 10_000), st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1))
-def test_kb_derivative_jump_is_continuity_times_chord_difference(seed, t, c, b):
+@given(S.points(4, 2), st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1))
+def test_kb_derivative_jump_is_continuity_times_chord_difference(p, t, c, b):
     # out - in = (1-T)/2 [(1+B)·2C·back - (1-B)·2C·fwd]: zero exactly when C = 0 (or T = 1)
-    p = random_points(4, 2, seed)
-    kb = curves.KochanekBartels(p, t, c, b)
+    kb = curves.KochanekBartels(p, tension=t, continuity=c, bias=b)
     back, fwd = p[1:3] - p[0:2], p[2:4] - p[1:3]
     expected = (1 - t) * c * ((1 + b) * back - (1 - b) * fwd)
     before, after = one_sided(kb, np.array([1.0, 2.0]), 1)
     np.testing.assert_allclose(after - before, expected, atol=1e-5)
-    smooth = curves.KochanekBartels(p, t, 0.0, b)
+    smooth = curves.KochanekBartels(p, tension=t, continuity=0.0, bias=b)
     before, after = one_sided(smooth, np.array([1.0, 2.0]), 1)
     np.testing.assert_allclose(after, before, atol=1e-5)
     np.testing.assert_allclose(kb.evaluate(kb.grid), p, atol=1e-12)
@@ -311,7 +313,8 @@ def test_kb_tension_one_stops_at_key():
 
 def test_kb_nonuniform_grid_keeps_speed_continuous():
     p = random_points(5, 2, 15)
-    kb = curves.KochanekBartels(p, 0.2, 0.0, 0.3, grid=[0, 0.5, 2.0, 2.4, 5.0])
+    kb = curves.KochanekBartels(p, tension=0.2, continuity=0.0, bias=0.3,
+                                grid=[0, 0.5, 2.0, 2.4, 5.0])
     a, b = one_sided(kb, kb.grid[1:-1], 1)
     np.testing.assert_allclose(a, b, atol=1e-5 * np.abs(a).max())
     np.testing.assert_allclose(kb.evaluate(kb.grid), p, atol=1e-12)
@@ -321,7 +324,7 @@ def test_kb_matches_splines_library_closed():
     splines = pytest.importorskip("splines")
     p = random_points(6, 2, 16)
     ref = splines.KochanekBartels(p, tcb=(0.3, -0.4, 0.2), endconditions="closed")
-    ours = curves.KochanekBartels(p, 0.3, -0.4, 0.2, closed=True)
+    ours = curves.KochanekBartels(p, tension=0.3, continuity=-0.4, bias=0.2, closed=True)
     t = np.linspace(0, ours.grid[-1], 101)
     np.testing.assert_allclose(ours.evaluate(t), ref.evaluate(t), atol=1e-12)
 
@@ -375,7 +378,7 @@ def test_arc_length_monotone_and_additive(spiral):
     g = c.grid
     parts = []
     for i in range(len(g) - 1):  # a handful of segments, test code
-        seg = curves.Hermite(c.evaluate(g[i:i + 2]), c.evaluate(g[i:i + 2], 1), g[i:i + 2])
+        seg = curves.Hermite(c.evaluate(g[i:i + 2]), c.evaluate(g[i:i + 2], 1), grid=g[i:i + 2])
         parts.append(curves.by_arc_length(seg).length)
     assert sum(parts) == pytest.approx(arc.length, rel=1e-11)
     np.testing.assert_allclose(arc.grid, np.concatenate([[0], np.cumsum(parts)]), rtol=1e-11)
@@ -426,13 +429,13 @@ def test_reversal_on_a_line_keeps_the_table_small():
 
 
 @settings(max_examples=25, deadline=None)
-@given(st.integers(0, 10_000), st.integers(2, 7), st.sampled_from([0.0, 0.5, 1.0]))
-def test_reparametrisation_accuracy_property(seed, n, alpha):
-    p = random_points(n, 2, seed) * np.array([1.0, 0.1])
+@given(st.integers(2, 7).flatmap(lambda n: S.points(n, 2)), st.sampled_from([0.0, 0.5, 1.0]),
+       arrays(np.float64, 50, elements=S.unit_t))
+def test_reparametrisation_accuracy_property(p, alpha, frac):
+    p = p * np.array([1.0, 0.1])                  # flat curves: speed varies a lot
     c = curves.CatmullRom(p, alpha=alpha)
     arc = curves.by_arc_length(c)
-    s = np.random.default_rng(seed).uniform(0, arc.length, 200)
-    s = np.concatenate([s, [0.0, arc.length]])
+    s = np.concatenate([frac * arc.length, [0.0, arc.length]])
     err = np.abs(arc.arc_length(arc.parameter(s)) - s).max()
     assert err <= TOL * arc.length
 
@@ -509,21 +512,16 @@ def test_arc_length_on_a_generic_protocol_curve():
 
 # --------------------------------------------------------------------------- rotation keys
 
-def same_rotation(p, q, atol=1e-12):
-    d = np.abs(np.einsum("...i,...i->...", p, q))
-    np.testing.assert_allclose(d, 1.0, atol=atol)
-
-
 def axis_keys(n, step, axis=(0.0, 0.0, 1.0)):
     a = np.broadcast_to(np.asarray(axis, float), (n, 3))
     return quat.from_axis_angle(a, step * np.arange(n))
 
 
-@pytest.mark.parametrize("cls", [curves.SlerpCurve, curves.QuaternionKochanekBartels])
-def test_rotation_curves_interpolate_keys_with_unit_norm(cls):
-    q = quat.random(6, np.random.default_rng(20))
+@settings(max_examples=20, deadline=None)
+@given(S.unit_quats(6), st.sampled_from([curves.SlerpCurve, curves.QuaternionKochanekBartels]))
+def test_rotation_curves_interpolate_keys_with_unit_norm(q, cls):
     c = cls(q)
-    same_rotation(c.evaluate(c.grid), q)
+    assert_same_rotation(c.evaluate(c.grid), q)
     r = c.evaluate(np.linspace(0, 5, 101))
     np.testing.assert_allclose(np.linalg.norm(r, axis=-1), 1.0, atol=1e-12)
 
@@ -535,7 +533,7 @@ def test_equal_steps_about_one_axis_give_constant_angular_speed(cls):
     c = cls(q)
     t = np.linspace(0, 5, 51)
     z = np.broadcast_to([0.0, 0, 1], (51, 3))
-    same_rotation(c.evaluate(t), quat.from_axis_angle(z, 0.4 * t))
+    assert_same_rotation(c.evaluate(t), quat.from_axis_angle(z, 0.4 * t))
 
 
 def test_shortest_path_can_be_turned_off():
@@ -548,9 +546,9 @@ def test_shortest_path_can_be_turned_off():
 
 
 def test_quaternion_kb_is_smooth_and_closed_wraps():
-    q = quat.random(5, np.random.default_rng(21))
+    q = quat.random(shape=5, rng=np.random.default_rng(21))
     c = curves.QuaternionKochanekBartels(q, closed=True)
-    same_rotation(c.evaluate(c.grid[-1]), q[0])
+    assert_same_rotation(c.evaluate(c.grid[-1]), q[0])
 
     def ang_vel(curve, t, h=1e-7):
         # body angular velocity 2 q⁻¹ dq/dt by central differences
@@ -566,7 +564,7 @@ def test_quaternion_kb_is_smooth_and_closed_wraps():
 
 
 def test_quaternion_kb_continuity_makes_a_kink():
-    q = quat.random(4, np.random.default_rng(22))
+    q = quat.random(shape=4, rng=np.random.default_rng(22))
     smooth = curves.QuaternionKochanekBartels(q)
     kinked = curves.QuaternionKochanekBartels(q, continuity=[0, 0.9, 0, 0])
 
@@ -617,7 +615,7 @@ def test_checker_kb_tangents_verdicts():
     from animlib import check
 
     def right(a, p, b, t, c, bias):
-        kb = curves.KochanekBartels(np.stack([a, p, b]), t, c, bias)
+        kb = curves.KochanekBartels(np.stack([a, p, b]), tension=t, continuity=c, bias=bias)
         return np.stack([kb.outgoing[1], kb.incoming[1]])
 
     def catmull_rom_only(a, p, b, t, c, bias):
@@ -650,21 +648,21 @@ def test_slider_figures_redraw():
     pytest.importorskip("ipywidgets")
     import ipywidgets as widgets
 
-    from animlib import plot_curves
+    from animlib import viz
 
     def draw(ax, x):
         ax.plot([0, x], [0, 1])
         ax.set(xlim=(-1, 1), ylim=(0, 1))
 
-    fig = plot_curves.SliderFigure(draw, {"x": widgets.FloatSlider(min=-1, max=1, value=0)})
+    fig = viz.SliderFigure(draw, {"x": widgets.FloatSlider(min=-1, max=1, value=0)})
     a, b = fig.set(x=-0.8), fig.set(x=0.8)
     assert np.abs(a.astype(int) - b).mean() > 0.1
-    assert fig.image.value[:4] == b"\x89PNG"
+    assert fig.picture.value[:4] == b"\x89PNG"
     with pytest.raises(ValueError, match="unknown slider"):
         fig.set(y=1)
 
     p = random_points(5, 2, 23)
-    e = plot_curves.tcb_explorer(p)
+    e = viz.tcb_explorer(p)
     e.set(key=2, tension=0.5)
     e.set(key=3, bias=-0.5)
     np.testing.assert_allclose(e.tension, [0, 0, 0.5, 0, 0])
@@ -673,3 +671,46 @@ def test_slider_figures_redraw():
     assert e.sliders["tension"].value == pytest.approx(0.5)
     np.testing.assert_allclose(e.curve.evaluate(2.0, 1),
                                0.5 * curves.CatmullRom(p).evaluate(2.0, 1), atol=1e-12)
+
+
+# --------------------------------------------------------------------------- easing and the API
+
+@given(st.floats(-3, 4, allow_nan=False), st.floats(-3, 4, allow_nan=False))
+def test_smoothstep_clamps_is_monotone_symmetric_and_c1(x, y):
+    sx, sy = curves.smoothstep(x), curves.smoothstep(y)
+    assert 0.0 <= sx <= 1.0
+    if x <= y:
+        assert sx <= sy
+    assert curves.smoothstep(1.0 - x) == pytest.approx(1.0 - sx, abs=1e-12)
+    if 0.0 <= x <= 1.0:
+        assert sx == curves.ease_in_out(x)
+        assert sx == pytest.approx(curves.hermite_basis(x)[1], abs=1e-15)   # F1
+    else:
+        assert sx == (0.0 if x < 0 else 1.0)
+    h = 1e-6
+    slope = (curves.smoothstep(np.array([0.0, 1.0]) + h) - curves.smoothstep([0.0, 1.0])) / h
+    np.testing.assert_allclose(slope, 0.0, atol=1e-5)                     # flat ends
+
+
+def test_smoothstep_validates_and_has_one_kernel():
+    from animlib.curves import easing
+    with pytest.raises(ValueError, match="x: non-finite"):
+        curves.smoothstep([0.5, np.nan])
+    x = np.linspace(-1, 2, 31)
+    np.testing.assert_array_equal(easing._smoothstep_impl(x), curves.smoothstep(x))
+
+
+def test_curve_options_are_keyword_only():
+    p = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]
+    with pytest.raises(TypeError):
+        curves.CatmullRom(p, True)
+    with pytest.raises(TypeError):
+        curves.KochanekBartels(p, 0.5)
+    with pytest.raises(TypeError):
+        curves.Hermite(p, p, [0.0, 1.0, 2.0])
+    with pytest.raises(TypeError):
+        curves.SlerpCurve(quat.identity(3), [0.0, 1.0, 2.0])
+    with pytest.raises(TypeError):
+        curves.QuaternionKochanekBartels(quat.identity(3), 0.5)
+    with pytest.raises(TypeError):
+        curves.ArcLengthCurve(curves.CatmullRom(p), 1e-8)

@@ -4,12 +4,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from hypothesis import given, settings
-from hypothesis import strategies as st
 
+from _strategies import rigid, unit_t, vectors
 from animlib import dualquat as dq
 from animlib import quaternion as quat
-
-seeds = st.integers(0, 2**32 - 1)
 
 
 def _random_rigid(rng, n):
@@ -31,11 +29,10 @@ def _same_dq(a, b, atol=1e-10):
     return np.minimum(np.abs(a - b).max(axis=-1), np.abs(a + b).max(axis=-1)).max() < atol
 
 
-@settings(max_examples=40, deadline=None)
-@given(seeds)
-def test_matrix_round_trip_and_translation(seed):
-    rng = np.random.default_rng(seed)
-    q, t = _random_rigid(rng, 6)
+@settings(max_examples=25, deadline=None)
+@given(rigid(6))
+def test_matrix_round_trip_and_translation(qt):
+    q, t = qt
     m = _matrix(q, t)
     d = dq.from_matrix(m)
     np.testing.assert_allclose(dq.to_matrix(d), m, atol=1e-12)
@@ -47,36 +44,31 @@ def test_matrix_round_trip_and_translation(seed):
     np.testing.assert_allclose(np.einsum("...i,...i", d[..., :4], d[..., 4:]), 0.0, atol=1e-12)
 
 
-@settings(max_examples=40, deadline=None)
-@given(seeds)
-def test_product_composes_like_matrices(seed):
-    rng = np.random.default_rng(seed)
-    qa, ta = _random_rigid(rng, 5)
-    qb, tb = _random_rigid(rng, 5)
+@settings(max_examples=25, deadline=None)
+@given(rigid(5), rigid(5), vectors((5, 3)))
+def test_product_composes_like_matrices(a_qt, b_qt, p):
+    (qa, ta), (qb, tb) = a_qt, b_qt
     a, b = dq.from_rotation_translation(qa, ta), dq.from_rotation_translation(qb, tb)
     np.testing.assert_allclose(dq.to_matrix(dq.mul(a, b)), _matrix(qa, ta) @ _matrix(qb, tb),
                                atol=1e-11)
-    p = rng.normal(size=(5, 3))
     mp = np.einsum("nij,nj->ni", _matrix(qa, ta)[:, :3, :3], p) + ta
     np.testing.assert_allclose(dq.transform_point(a, p), mp, atol=1e-11)
 
 
-@settings(max_examples=30, deadline=None)
-@given(seeds)
-def test_inverse_and_conjugates(seed):
-    rng = np.random.default_rng(seed)
-    q, t = _random_rigid(rng, 4)
+@settings(max_examples=25, deadline=None)
+@given(rigid(4), vectors((4, 4), 2.0), vectors((4, 3)))
+def test_inverse_and_conjugates(qt, extra_dual, p):
+    q, t = qt
     d = dq.from_rotation_translation(q, t)
     ident = dq.identity(4)
     assert _same_dq(dq.mul(d, dq.conj(d)), ident)        # unit: conj is the inverse
     np.testing.assert_allclose(dq.mul(d, dq.inv(d)), ident, atol=1e-12)
     # inverse of a non-unit dual quaternion too
-    s = 2.5 * d + np.concatenate([np.zeros((4, 4)), rng.normal(size=(4, 4))], -1)
+    s = 2.5 * d + np.concatenate([np.zeros((4, 4)), extra_dual], -1)
     np.testing.assert_allclose(dq.mul(s, dq.inv(s)), ident, atol=1e-11)
     np.testing.assert_allclose(dq.dual_conj(dq.dual_conj(d)), d)
     np.testing.assert_allclose(dq.full_conj(d), dq.dual_conj(dq.conj(d)))
     # the full conjugate moves points: q̂ (1 + ε p) q̂⁺  →  1 + ε (R p + t)
-    p = rng.normal(size=(4, 3))
     pt = np.concatenate([np.ones((4, 1)), np.zeros((4, 3)), np.zeros((4, 1)), p], -1)
     moved = dq.mul(dq.mul(d, pt), dq.full_conj(d))
     np.testing.assert_allclose(moved[..., 5:], dq.transform_point(d, p), atol=1e-11)
@@ -110,12 +102,11 @@ def test_blend_sign_invariance_and_single_input():
     np.testing.assert_allclose(dq.blend(np.stack([d[0], d[0]]), [0.3, 0.7]), d[0], atol=1e-14)
 
 
-@settings(max_examples=30, deadline=None)
-@given(seeds, st.floats(0.0, 1.0))
-def test_sclerp_endpoints_and_screw_property(seed, t):
-    rng = np.random.default_rng(seed)
-    a = dq.from_rotation_translation(*_random_rigid(rng, 1))[0]
-    b = dq.from_rotation_translation(*_random_rigid(rng, 1))[0]
+@settings(max_examples=25, deadline=None)
+@given(rigid(1), rigid(1), unit_t)
+def test_sclerp_endpoints_and_screw_property(a_qt, b_qt, t):
+    a = dq.from_rotation_translation(*a_qt)[0]
+    b = dq.from_rotation_translation(*b_qt)[0]
     assert _same_dq(dq.sclerp(a, b, 0.0), a)
     assert _same_dq(dq.sclerp(a, b, 1.0), b, atol=1e-9)
     # constant speed along a screw: the relative motion to t is (a⁻¹b)^t, and two

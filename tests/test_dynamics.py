@@ -3,6 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from _pipeline_strategies import angles
 
 from animlib import dynamics
 from animlib.skeleton import forward_kinematics
@@ -94,3 +97,18 @@ def test_divergence_is_reported_not_nan():
     with pytest.raises(ValueError, match="diverged"):
         dynamics.simulate_chain([3.0, -3.0, 3.0], [0.01, 0.01, 0.01], [1.0, 1e-6, 1.0],
                                 duration=2.0, dt=0.05, fps=20)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(angles(-4.0, 4.0), min_size=1, max_size=5).flatmap(
+    lambda phi: st.tuples(st.just(phi), st.lists(st.floats(0.1, 3.0), min_size=len(phi),
+                                                  max_size=len(phi)))))
+def test_pendulum_positions_keep_the_link_lengths(case):
+    phi, lengths = (np.array(x) for x in case)
+    p = dynamics.pendulum_positions(phi, lengths)
+    assert p.shape == (len(phi) + 1, 3)
+    np.testing.assert_array_equal(p[0], 0.0)
+    np.testing.assert_allclose(np.linalg.norm(np.diff(p, axis=0), axis=1), lengths, rtol=1e-12)
+    # link 1 straight down at φ = 0, along +x at φ = π/2
+    np.testing.assert_allclose(p[1, :2], lengths[0] * np.array([np.sin(phi[0]), -np.cos(phi[0])]),
+                               atol=1e-12)

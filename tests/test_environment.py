@@ -85,3 +85,46 @@ def test_drift_is_detected(tmp_path, monkeypatch):
     (tmp_path / "pyproject.toml").write_text((REPO / "pyproject.toml").read_text())
     monkeypatch.setattr(__import__(__name__), "REPO", tmp_path)
     assert "scipy" in set(pyproject_requirements()) - set(conda_requirements())
+
+
+# ----------------------------------------------------------------- a core that installs alone
+
+CORE = {"numpy", "scipy", "pygltflib"}
+#: what the lessons need and the core must not: tests/test_core_import.py blocks these
+LESSONS = {"matplotlib", "pyvista", "ipywidgets", "ipympl", "jupyterlab", "nbval", "nbformat",
+           "nbconvert", "nbclient"}
+
+
+def _project() -> dict:
+    return tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+
+
+def test_core_dependencies_are_numpy_scipy_pygltflib_only():
+    core = {_parse(r)[0] for r in _project()["dependencies"]}
+    assert core == CORE, f"`pip install animlib` would also pull {sorted(core - CORE)}"
+
+
+def test_lessons_extra_brings_figures_views_and_notebooks():
+    extras = _project().get("optional-dependencies", {})
+    assert "lessons" in extras, "no extra `lessons` in pyproject.toml"
+    lessons = {_parse(r)[0] for r in extras["lessons"]}
+    assert LESSONS <= lessons, f"missing from the extra lessons: {sorted(LESSONS - lessons)}"
+    assert ("jupyter" in next(_parse(r)[1] for r in extras["lessons"]
+                              if _parse(r)[0] == "pyvista")), "pyvista needs its jupyter extra"
+    for name in ("dev", "bench"):
+        assert name in extras, f"extra {name!r} is gone"
+
+
+def _dev_script_extras(text: str) -> set[str]:
+    m = re.search(r'pip install\b[^\n]*-e\s+"?\.\[([^\]]*)\]', text)
+    assert m, "bash dev does not `pip install -e .[...]`"
+    return {e.strip() for e in m.group(1).split(",")}
+
+
+def test_dev_script_installs_every_extra():
+    extras = set(_project().get("optional-dependencies", {}))
+    installed = _dev_script_extras((REPO / "dev").read_text())
+    assert installed == extras, (f"bash dev installs {sorted(installed)}, "
+                                 f"pyproject has {sorted(extras)}")
+    # and the check itself can fail
+    assert _dev_script_extras('pip install -q -e ".[dev,bench]"') != extras

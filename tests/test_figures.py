@@ -1,4 +1,4 @@
-"""Image regression for the library's own figures (plot, plot_curves, view, checker pictures).
+"""Image regression for the library's own figures (animlib.viz, the checker's pictures).
 
 Each case draws one figure from fixed, seeded data at a fixed size and DPI, with
 matplotlib's default style and its bundled DejaVu Sans font, and compares it with
@@ -12,10 +12,12 @@ On a mismatch the test fails and writes, for a person to look at,
 
 Refresh the baselines on purpose, after a deliberate change to a figure, with::
 
-    ANIMLIB_REFRESH_BASELINES=1 .venv/bin/pytest tests/test_figures.py -p no:cacheprovider
+    bash dev refresh-baselines
 
-(or ``pytest tests/test_figures.py --refresh-baselines``, an option of tests/conftest.py
-that sets the same variable), then look at the new PNGs before committing them.
+(``pytest tests/test_figures.py --refresh-baselines``, an option of tests/conftest.py that sets
+``ANIMLIB_REFRESH_BASELINES=1``). A refreshing run writes the PNGs and FAILS every figure test
+("refreshed, re-run to compare"): it never passes, so a run with the option left on cannot look
+green. Look at the new PNGs, then run the tests again to compare.
 """
 from __future__ import annotations
 
@@ -25,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from animlib.viz._png import encode_png
 
 REPO = Path(__file__).resolve().parents[1]
 BASELINE = REPO / "tests" / "baseline"
@@ -46,14 +50,6 @@ def refreshing() -> bool:
 
 
 # --------------------------------------------------------------------------- images
-
-
-def _png_bytes(img: np.ndarray) -> bytes:
-    from PIL import Image
-
-    buf = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(img, dtype=np.uint8)).save(buf, format="PNG")
-    return buf.getvalue()
 
 
 def _read_png(path: Path) -> np.ndarray:
@@ -96,27 +92,28 @@ def compare_with_baseline(name: str, img: np.ndarray) -> None:
     base = BASELINE / f"{name}.png"
     if refreshing():
         BASELINE.mkdir(parents=True, exist_ok=True)
-        base.write_bytes(_png_bytes(img))
-        return
+        base.write_bytes(encode_png(img))
+        pytest.fail(f"{name}: baseline refreshed ({base.relative_to(REPO)}), nothing compared; "
+                    "look at it, then re-run without --refresh-baselines to compare")
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     new = ARTIFACTS / f"{name}-new.png"
-    how = ("if the change is intended, refresh with ANIMLIB_REFRESH_BASELINES=1 "
+    how = ("if the change is intended, refresh with `bash dev refresh-baselines` "
            "(pytest --refresh-baselines) and look at tests/baseline/ before committing")
     if not base.is_file():
-        new.write_bytes(_png_bytes(img))
+        new.write_bytes(encode_png(img))
         pytest.fail(f"no baseline {base.relative_to(REPO)}; the figure drawn now is in {new}; "
                     + how)
     ref = _read_png(base)
     if ref.shape != img.shape:
-        new.write_bytes(_png_bytes(img))
+        new.write_bytes(encode_png(img))
         pytest.fail(f"{name}: size {img.shape[1]}x{img.shape[0]} differs from the baseline's "
                     f"{ref.shape[1]}x{ref.shape[0]}; see {new}; " + how)
     rms = image_rms(ref, img)
     if rms > RMS_TOLERANCE:
         diff = np.clip(np.abs(ref.astype(int) - img.astype(int)) * 4, 0, 255)
-        new.write_bytes(_png_bytes(img))
+        new.write_bytes(encode_png(img))
         (ARTIFACTS / f"{name}-baseline.png").write_bytes(base.read_bytes())
-        (ARTIFACTS / f"{name}-diff.png").write_bytes(_png_bytes(255 - diff))
+        (ARTIFACTS / f"{name}-diff.png").write_bytes(encode_png(255 - diff))
         pytest.fail(f"{name}: RMS difference {rms:.2f} > {RMS_TOLERANCE} against "
                     f"{base.relative_to(REPO)}; see {new} and {name}-diff.png in {ARTIFACTS}; "
                     + how)
@@ -133,102 +130,103 @@ def _rotations_2d(n: int, rng) -> np.ndarray:
 
 
 def plot_frames_2d():
-    from animlib import plot
+    from animlib import viz
 
     rng = np.random.default_rng(1)
     m = _rotations_2d(3, rng)
-    fig = plot.frames_2d(m, origins=[[0, 0], [2.5, 0], [5, 0]], labels=["A", "B", "C"])
+    fig = viz.frames_2d(m, origins=[[0, 0], [2.5, 0], [5, 0]], labels=["A", "B", "C"])
     return _figure_image(fig)
 
 
 def plot_orthonormality_drift():
-    from animlib import plot
+    from animlib import viz
 
     steps = np.arange(0, 1001, 100)
     errors = {"plain products": 1e-16 * (1 + steps) ** 1.5, "re-orthonormalised": 0 * steps}
-    return _figure_image(plot.orthonormality_drift(steps, errors))
+    return _figure_image(viz.orthonormality_drift(steps, errors))
 
 
 def plot_timings():
-    from animlib import plot
+    from animlib import viz
 
-    return _figure_image(plot.timings({"matrix": 0.31, "quaternion": 0.18, "axis-angle": 0.45},
+    return _figure_image(viz.timings({"matrix": 0.31, "quaternion": 0.18, "axis-angle": 0.45},
                                       title="1000 rotations"))
 
 
 def plot_matrix_interpolation_error():
-    from animlib import plot
+    from animlib import viz
 
     t = np.linspace(0, 1, 41)
     det = 1 - np.sin(np.pi * t) * 0.9
-    return _figure_image(plot.matrix_interpolation_error(t, det, np.sin(np.pi * t)))
+    return _figure_image(viz.matrix_interpolation_error(t, det, np.sin(np.pi * t)))
 
 
 def plot_angle_vs_t():
-    from animlib import plot
+    from animlib import viz
 
     t = np.linspace(0, 1, 41)
     theta = np.radians(160)
     nlerp = 2 * np.arctan2(t * np.sin(theta / 2), (1 - t) + t * np.cos(theta / 2))
-    fig = plot.angle_vs_t(t, {"slerp": theta * t, "nlerp": nlerp}, marker_t=0.75)
+    fig = viz.angle_vs_t(t, {"slerp": theta * t, "nlerp": nlerp}, marker_t=0.75)
     return _figure_image(fig)
 
 
 def plot_ik_chain_and_convergence():
     import matplotlib.pyplot as plt
 
-    from animlib import plot
+    from animlib import viz
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.5), layout="constrained")
-    plot.ik_chain([[0, 0], [1, 0.2], [1.6, 0.9], [1.8, 1.5]], target=[1.9, 1.6], reach=2.2, ax=a)
+    viz.ik_chain([[0, 0], [1, 0.2], [1.6, 0.9], [1.8, 1.5]], target=[1.9, 1.6], reach=2.2, ax=a)
     hist = 0.8 ** np.arange(21)[:, None] * np.array([1.0, 2.0, 0.5])
-    plot.ik_convergence({"CCD": hist, "two-bone": np.r_[1.0, np.zeros(20)]}, tol=1e-4, ax=b)
+    viz.ik_convergence({"CCD": hist, "two-bone": np.r_[1.0, np.zeros(20)]}, tol=1e-4, ax=b)
     return _figure_image(fig)
 
 
 def plot_curves_basis():
-    from animlib import plot_curves
+    from animlib import viz
 
-    return _figure_image(plot_curves.basis())
+    return _figure_image(viz.basis())
 
 
 def plot_curves_catmull_rom():
-    from animlib import curves, plot_curves
+    from animlib import curves, viz
 
     pts = np.array([[0, 0], [1, 1.5], [2.5, 1.2], [3.2, -0.4], [4.5, 0.3]])
     c = curves.CatmullRom(pts)
-    fig = plot_curves.curve(c, tangents=True)
+    fig = viz.curve(c, tangents=True)
     return _figure_image(fig)
 
 
 def plot_curves_speed_and_samples():
     import matplotlib.pyplot as plt
 
-    from animlib import curves, plot_curves
+    from animlib import curves, viz
 
     pts = np.array([[0, 0], [1, 1.5], [2.5, 1.2], [3.2, -0.4], [4.5, 0.3]])
     c = curves.CatmullRom(pts)
     fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3), layout="constrained")
-    plot_curves.curve(c, ax=a)
-    plot_curves.samples(c.evaluate(np.linspace(c.grid[0], c.grid[-1], 13)), ax=a)
-    plot_curves.speed(c, ax=b, label="Catmull-Rom")
+    viz.curve(c, ax=a)
+    viz.samples(c.evaluate(np.linspace(c.grid[0], c.grid[-1], 13)), ax=a)
+    viz.speed(c, ax=b, label="Catmull-Rom")
     return _figure_image(fig)
 
 
 def _view_env():
-    os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
-    os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    from animlib.viz._headless import configure
+
+    configure(off_screen=True)
 
 
 def view_rotated_object():
     _view_env()
     from animlib import quaternion as quat
-    from animlib import view
+    from animlib import viz
 
     q = quat.from_axis_angle([1.0, 1.0, 0.5] / np.linalg.norm([1.0, 1.0, 0.5]), np.radians(70))
-    p = view.rotated_object(q, axis=[1.0, 1.0, 0.5], window_size=(320, 240))
+    p = viz.rotated_object(q, axis=[1.0, 1.0, 0.5], window_size=(320, 240))
     try:
-        return view.screenshot(p)
+        return viz.screenshot(p)
     finally:
         p.close()
 
@@ -236,40 +234,42 @@ def view_rotated_object():
 def view_frames():
     _view_env()
     from animlib import quaternion as quat
-    from animlib import view
+    from animlib import viz
 
     t = np.linspace(0, 1, 6)
     q = quat.slerp(quat.identity(), quat.from_axis_angle([0, 0, 1], np.radians(150)), t)
-    p = view.frames(q, positions=np.c_[3 * t, np.zeros((6, 2))], scale=0.4,
+    p = viz.frames(q, positions=np.c_[3 * t, np.zeros((6, 2))], scale=0.4,
                     window_size=(320, 240))
     try:
-        return view.screenshot(p)
+        return viz.screenshot(p)
     finally:
         p.close()
 
 
 def _screenshot(p):
-    from animlib import view
+    from animlib import viz
 
     try:
-        return view.screenshot(p)
+        return viz.screenshot(p)
     finally:
         p.close()
 
 
 def view_skeleton_scene():
     _view_env()
-    from animlib import models, view
+    from animlib import viz
+    from animlib.lessons import models
 
-    return _screenshot(view.skeleton_scene(models.humanoid(), window_size=(320, 280)))
+    return _screenshot(viz.skeleton_scene(models.humanoid(), window_size=(320, 280)))
 
 
 def view_skin_weights():
     _view_env()
-    from animlib import models, view
+    from animlib import viz
+    from animlib.lessons import models
 
     mesh = models.candy_cylinder(2, rings=21, segments=16)
-    return _screenshot(view.weights_view(mesh, joint=1, window_size=(480, 300)))
+    return _screenshot(viz.weights_view(mesh, joint=1, window_size=(480, 300)))
 
 
 def check_picture_lbs_wrong():
@@ -393,7 +393,8 @@ def test_a_mismatch_fails_and_leaves_images_to_look_at(tmp_path, monkeypatch):
     img = np.full((30, 40, 3), 255, np.uint8)
     img[10:20, 10:30] = 0
     monkeypatch.setenv("ANIMLIB_REFRESH_BASELINES", "1")
-    compare_with_baseline("demo", img)  # writes the baseline
+    with pytest.raises(_pytest.outcomes.Failed, match="baseline refreshed .* re-run"):
+        compare_with_baseline("demo", img)  # writes the baseline, and never passes
     assert (tmp_path / "baseline" / "demo.png").is_file()
     monkeypatch.delenv("ANIMLIB_REFRESH_BASELINES")
     compare_with_baseline("demo", img)  # the same picture passes

@@ -9,6 +9,7 @@ import struct
 import numpy as np
 import pytest
 
+from animlib import data
 from animlib import quaternion as quat
 from animlib import skinning as sk
 from animlib.io import gltf
@@ -207,16 +208,11 @@ def test_not_gltf_and_bad_references(tmp_path):
         gltf.load(_write(tmp_path, doc2, "old.gltf"))
 
 
-# ------------------------------------------------------------ real assets
+# ------------------------------------------- the shipped characters (animlib.data)
 
 
-@pytest.fixture
-def gltf_dir(assets):
-    return assets / "gltf"
-
-
-def test_rigged_simple(gltf_dir):
-    m = gltf.load(gltf_dir / "RiggedSimple" / "RiggedSimple.gltf")
+def test_rigged_simple():
+    m = gltf.load(data.path("gltf/RiggedSimple/RiggedSimple.gltf"))
     assert m.mesh.vertices.shape == (160, 3)
     assert [m.skeleton.names[j] for j in m.joints] == ["Bone", "Bone.001"]
     # at rest every palette matrix is the same rigid transform: the mesh is undeformed
@@ -232,8 +228,8 @@ def test_rigged_simple(gltf_dir):
     np.testing.assert_allclose(pose.translation[jb], raw["translation"].values[k], atol=1e-6)
 
 
-def test_simple_skin(gltf_dir):
-    m = gltf.load(gltf_dir / "SimpleSkin" / "SimpleSkin.gltf")
+def test_simple_skin():
+    m = gltf.load(data.path("gltf/SimpleSkin/SimpleSkin.gltf"))
     assert m.mesh.vertices.shape == (10, 3) and m.mesh.faces.shape == (8, 3)
     np.testing.assert_allclose(m.palette(), np.tile(np.eye(4), (2, 1, 1)), atol=1e-6)
     raw = m.channels[next(iter(m.channels))][0]
@@ -245,8 +241,8 @@ def test_simple_skin(gltf_dir):
     np.testing.assert_allclose(pal[1, :3, :3], quat.to_matrix(raw.values[k]), atol=1e-6)
 
 
-def test_fox(gltf_dir):
-    m = gltf.load(gltf_dir / "Fox" / "Fox.glb")
+def test_fox():
+    m = gltf.load(data.path("gltf/Fox/Fox.glb"))
     assert set(m.clips) == {"Survey", "Walk", "Run"}
     assert m.mesh.vertices.shape == (1728, 3) and m.mesh.faces.shape == (576, 3)
     assert len(m.joints) == 24
@@ -264,8 +260,8 @@ def test_fox(gltf_dir):
     np.testing.assert_allclose(np.linalg.norm(m.mesh.normals, axis=1), 1.0, atol=1e-6)
 
 
-def test_copy_of_asset_folder_loads_from_anywhere(gltf_dir, tmp_path):
-    shutil.copytree(gltf_dir / "SimpleSkin", tmp_path / "ss")
+def test_copy_of_asset_folder_loads_from_anywhere(tmp_path):
+    shutil.copytree(data.path("gltf/SimpleSkin/SimpleSkin.gltf").parent, tmp_path / "ss")
     m = gltf.load(tmp_path / "ss" / "SimpleSkin.gltf")
     assert m.mesh.vertices.shape == (10, 3)
 
@@ -289,3 +285,33 @@ def test_sparse_accessor_overrides_its_base(tmp_path):
     doc["accessors"][1]["sparse"]["count"] = 5              # runs past its values view
     with pytest.raises(ValueError, match=r"accessors\[1\]\.sparse\.indices: 5 elements"):
         gltf.load(_write(tmp_path, doc))
+
+
+def test_fox_walk_as_a_motion_goes_through_mocap_and_bvh(tmp_path):
+    from animlib import mocap
+    from animlib.io import bvh
+    from animlib.motion import Motion
+
+    m = gltf.load(data.path("gltf/Fox/Fox.glb"))
+    take = m.motion("Walk", fps=24.0)
+    assert isinstance(take, Motion) and take.name == "Walk" and take.fps == pytest.approx(24.0)
+    assert take.n_frames == int(np.floor(m.clips["Walk"].duration * 24.0 + 1e-9)) + 1
+    t = take.times[[0, 3, 7]]
+    ref = m.sample("Walk", t)
+    np.testing.assert_allclose(take.pose.rotation[[0, 3, 7]], ref.rotation, atol=1e-12)
+    # the file-format-free take goes through the mocap clean-up
+    smooth = mocap.smooth(take, sigma=1.0)
+    assert isinstance(smooth, Motion) and smooth.n_frames == take.n_frames
+    half = mocap.resample(take, 12.0)
+    np.testing.assert_allclose(half.world_positions(), take.world_positions()[::2][:half.n_frames],
+                               atol=1e-6)
+    with pytest.raises(ValueError, match="no animation"):
+        m.motion("Dance")
+    # and out as BVH (positions on every joint: glTF animates any translation)
+    chans = [("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")]
+    as_bvh = Motion(take.skeleton, take.pose, take.frame_time, name="walk",
+                    channels=chans * take.skeleton.n_joints)
+    bvh.save(as_bvh, tmp_path / "fox.bvh", precision=8)
+    back = bvh.load(tmp_path / "fox.bvh")
+    perm = [back.skeleton.index(n) for n in take.skeleton.names]
+    np.testing.assert_allclose(back.world_positions()[:, perm], take.world_positions(), atol=1e-6)

@@ -382,8 +382,7 @@ def test_ccd_step_aligns_the_projections():
     a = rng.normal(size=(100, 3))
     a /= np.linalg.norm(a, axis=-1, keepdims=True)
     ang = ik.ccd_step(p, a, e, t)
-    from animlib.ik import _rotate_about
-    e2 = p + _rotate_about(e - p, a, ang)
+    e2 = p + np.einsum("nij,nj->ni", quat.to_matrix(quat.from_axis_angle(a, ang)), e - p)
     def proj(v):
         return v - np.einsum("ij,ij->i", v, a)[:, None] * a
     u, w = proj(e2 - p), proj(t - p)
@@ -395,9 +394,8 @@ def test_ccd_step_aligns_the_projections():
 @settings(max_examples=100, deadline=None)
 @given(st.floats(-20, 20), st.floats(-3, 3), st.floats(0, 6.5))
 def test_project_angle_stays_in_range_and_is_nearest(x, lo, width):
-    from animlib.ik import _project_angle
     hi = lo + width
-    y = float(_project_angle(np.float64(x), lo, hi))
+    y = float(ik.project_angle(np.float64(x), lo, hi))
     assert lo - 1e-12 <= y <= hi + 1e-12
     grid = np.linspace(lo, hi, 2001)
     dist = np.abs(np.angle(np.exp(1j * (grid - x))))
@@ -423,14 +421,15 @@ def test_arm7_reaches_position_and_rotation_for_any_swivel():
     th[:, 3] = rng.uniform(0.2, 2.5, 200)
     f = ch.forward(th)
     for swivel in (0.0, 1.0, -2.5):
-        r = ik.arm7(ch, f["effector"], f["effector_rotation"], swivel=swivel)
+        r = ik.arm7(ch, f["effector"], target_rotation=f["effector_rotation"], swivel=swivel)
         assert r.error.max() <= 1e-9
         assert r.rotation_error.max() <= 1e-8
         assert r.converged.all()
     # the swivel moves the elbow on a circle about the shoulder–wrist axis
     phis = np.linspace(-np.pi, np.pi, 13)
     r = ik.arm7(ch, np.broadcast_to(f["effector"][0], (13, 3)),
-                np.broadcast_to(f["effector_rotation"][0], (13, 3, 3)), swivel=phis)
+                target_rotation=np.broadcast_to(f["effector_rotation"][0], (13, 3, 3)),
+                swivel=phis)
     elbow = r.positions[:, 1]
     axis = f["effector"][0] / np.linalg.norm(f["effector"][0])
     along = elbow @ axis
@@ -457,10 +456,11 @@ def test_arm7_limits_and_min_change():
     th = rng.uniform(-0.8, 0.8, (100, 7))
     th[:, 3] = rng.uniform(0.3, 2.2, 100)
     f = ch.forward(th)
-    r = ik.arm7(ch, f["effector"], f["effector_rotation"], swivel="limits")
+    r = ik.arm7(ch, f["effector"], target_rotation=f["effector_rotation"], swivel="limits")
     assert np.all(ik.limit_violation(ch, r.angles) == 0.0)
     assert r.converged.mean() >= 0.95
-    r2 = ik.arm7(ch, f["effector"], f["effector_rotation"], swivel="min_change", theta=th)
+    r2 = ik.arm7(ch, f["effector"], target_rotation=f["effector_rotation"], swivel="min_change",
+                 theta=th)
     assert np.all(ik.limit_violation(ch, r2.angles) == 0.0)
     change = np.abs(np.angle(np.exp(1j * (r2.angles - th)))).sum(-1)
     assert np.median(change) < 0.05          # the original angles are found again (1° grid)
@@ -477,7 +477,7 @@ def test_arm7_on_a_skeleton():
     sk = arm_skeleton()
     target = np.array([0.4, 1.2, 0.3])
     g = quat.from_axis_angle([0, 1.0, 0], 0.7)
-    r = ik.arm7(sk, target, g, end="wrist", swivel=0.5)
+    r = ik.arm7(sk, target, target_rotation=g, end="wrist", swivel=0.5)
     m = forward_kinematics(sk, r.pose)
     assert np.linalg.norm(m[3, :3, 3] - target) <= 1e-9
     assert quat.angle_between(quat.from_matrix(m[3, :3, :3]), g) <= 1e-7
@@ -590,7 +590,7 @@ def test_checkers_pass_right_answers_and_name_the_wrong_ones():
 
 
 def test_two_bone_on_a_clip_solves_all_frames_at_once():
-    from animlib import models
+    from animlib.lessons import models
 
     sk = models.humanoid()
     clip = models.walk()
@@ -606,7 +606,7 @@ def test_two_bone_on_a_clip_solves_all_frames_at_once():
 
 
 def test_ik_figures_draw_what_they_are_given():
-    from animlib import plot as aplot
+    from animlib import viz as aplot
 
     ch = ik.Chain(np.array([[0, 0, 0]] + [[1.0, 0, 0]] * 3))
     r = ik.ccd(ch, [[1.0, 1.5, 0.0], [0.5, -1.0, 0.0]])
@@ -622,7 +622,7 @@ def test_ik_figures_draw_what_they_are_given():
 
 @pytest.mark.parametrize("solver", [ik.ccd, ik.dls, ik.fabrik])
 def test_skeleton_with_a_zero_length_bone_and_a_target_at_the_root(solver):
-    from animlib import models
+    from animlib.lessons import models
 
     sk = models.arm(lengths=(0.3, 0.0, 0.25))
     for target in ([0.0, 0.0, 0.0], [0.2, 0.3, 0.1], [5.0, 0.0, 0.0]):
@@ -681,3 +681,61 @@ def test_dls_position_and_rotation_on_a_skeleton():
     assert r.converged
     assert np.linalg.norm(m[:3, 3] - goal[:3, 3]) <= 1e-4
     assert quat.angle_between(quat.from_matrix(m[:3, :3]), g) <= 1e-5
+
+
+def swaying_arm_frames(n_frames=6, seed=0):
+    """The arm skeleton in frames whose root turns, a target per frame (in reach), and the
+    same targets for the bind pose."""
+    sk = arm_skeleton()
+    rng = np.random.default_rng(seed)
+    rot = np.broadcast_to(sk.bind.rotation, (n_frames, 5, 4)).copy()
+    rot[:, 0] = quat.from_axis_angle([0, 1.0, 0], rng.uniform(-1, 1, n_frames))
+    frames = sk.bind.replace(rotation=rot)
+    local = np.array([0.4, -0.2, 0.3]) + 0.05 * rng.normal(size=(n_frames, 3))
+    targets = np.einsum("fij,fj->fi", quat.to_matrix(rot[:, 0]), local) + [0, 1.4, 0]
+    return sk, frames, targets, local + [0, 1.4, 0]
+
+
+@pytest.mark.parametrize("solver", [ik.ccd, ik.dls, ik.fabrik])
+def test_skeleton_calls_solve_a_pose_with_a_frame_axis_as_one_call_per_frame(solver):
+    sk, frames, targets, at_bind = swaying_arm_frames()
+    r = solver(sk, targets, pose=frames, end="wrist", start="shoulder")
+    assert r.pose.shape == (6,) and r.angles.shape[0] == 6 and r.converged.all()
+    m = forward_kinematics(sk, r.pose)
+    assert np.abs(m[:, 3, :3, 3] - targets).max() <= 1e-4
+    assert np.allclose(m[:, r.joints][..., :3, 3], r.positions[:, :-1], atol=1e-9)
+    for f in range(6):
+        one = solver(sk, targets[f], pose=frames[f], end="wrist", start="shoulder")
+        assert np.allclose(one.angles, r.angles[f], atol=1e-7)
+        assert np.allclose(one.pose.rotation, r.pose.rotation[f], atol=1e-7)
+    # a batch of targets against one pose: the pose is broadcast to the batch
+    r = solver(sk, at_bind, end="wrist", start="shoulder")
+    assert r.pose.shape == (6,) and r.converged.all()
+
+
+def test_arm7_on_a_pose_with_a_frame_axis():
+    sk, frames, targets, _ = swaying_arm_frames()
+    g = quat.from_axis_angle([0, 1.0, 0], np.linspace(0.2, 0.7, 6))
+    r = ik.arm7(sk, targets, target_rotation=g, pose=frames, end="wrist", swivel=0.5)
+    m = forward_kinematics(sk, r.pose)
+    assert np.abs(m[:, 3, :3, 3] - targets).max() <= 1e-9
+    assert np.all(quat.angle_between(quat.from_matrix(m[:, 3, :3, :3]), g) <= 1e-7)
+    assert r.swivel.shape == (6,) and np.allclose(r.swivel, 0.5)
+    for f in range(6):
+        one = ik.arm7(sk, targets[f], target_rotation=g[f], pose=frames[f], end="wrist",
+                      swivel=0.5)
+        assert np.allclose(one.angles, r.angles[f], atol=1e-9)
+
+
+def test_results_share_one_base_and_declare_their_fields():
+    import dataclasses
+
+    names = {f.name for f in dataclasses.fields(ik.BaseResult)}
+    assert names == {"error", "converged", "iterations", "pose"}
+    for cls in (ik.IKResult, ik.TwoBoneResult):
+        assert issubclass(cls, ik.BaseResult)
+    assert "swivel" in {f.name for f in dataclasses.fields(ik.IKResult)}
+    r = ik.two_bone(np.zeros(3), [1.0, 1.0, 0.0], mid=[1.0, 0, 0], end=[2.0, 0, 0])
+    assert r.converged == r.reached and r.iterations == 0
+    assert ik.ccd(bench_chain(), [1.0, 1.0, 1.0]).swivel is None
+    assert ik.Chain(np.zeros((3, 3))).zero(shape=(4, 2)).shape == (4, 2, 6)

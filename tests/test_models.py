@@ -1,10 +1,10 @@
-"""Tests for animlib.models: the humanoid, the arm chain and the procedural clips."""
+"""Tests for animlib.lessons.models: the humanoid, the arm chain and the procedural clips."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from animlib import models
+from animlib.lessons import models
 from animlib.clip import Clip
 from animlib.skeleton import forward_kinematics
 

@@ -10,8 +10,10 @@ from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation as SR
 from scipy.spatial.transform import Slerp
 
+import _strategies as S
 from animlib import quaternion as quat
 from animlib import rotation as rot
+from animlib.testing import assert_same_rotation
 
 ORDERS = quat.EULER_ORDERS
 
@@ -22,14 +24,6 @@ unit_quat = arrays(np.float64, 4, elements=comp).filter(
     lambda q: np.linalg.norm(q) > 1e-2).map(lambda q: q / np.linalg.norm(q))
 vec3 = arrays(np.float64, 3, elements=st.floats(-10, 10, allow_nan=False))
 unit_t = st.floats(0, 1, allow_nan=False)
-
-
-def same_rotation(p, q, atol=1e-12):
-    """q and -q are the same rotation: compare up to sign."""
-    p, q = np.asarray(p), np.asarray(q)
-    d = np.sum(p * q, axis=-1, keepdims=True)
-    q = np.where(d < 0, -q, q)
-    np.testing.assert_allclose(p, q, atol=atol)
 
 
 def sp(q):
@@ -91,10 +85,10 @@ def test_product_agrees_with_matrix_product(p, q):
 
 def test_mul_broadcasts_and_matches_scipy():
     rng = np.random.default_rng(0)
-    p, q = quat.random((5, 1), rng), quat.random((1, 7), rng)
+    p, q = quat.random(shape=(5, 1), rng=rng), quat.random(shape=(1, 7), rng=rng)
     r = quat.mul(p, q)
     assert r.shape == (5, 7, 4)
-    same_rotation(r[2, 3], quat.from_xyzw((sp(p[2, 0]) * sp(q[0, 3])).as_quat()), atol=1e-14)
+    assert_same_rotation(r[2, 3], quat.from_xyzw((sp(p[2, 0]) * sp(q[0, 3])).as_quat()), atol=1e-14)
     np.testing.assert_allclose(quat.normalize(3 * p), p, atol=1e-15)
 
 
@@ -111,7 +105,7 @@ def test_rotate_keeps_length_and_equals_sandwich_and_matrix(q, v):
 
 def test_rotate_against_scipy_and_axis_angle():
     rng = np.random.default_rng(1)
-    q = quat.random(500, rng)
+    q = quat.random(shape=500, rng=rng)
     v = rng.normal(size=(500, 3))
     np.testing.assert_allclose(quat.rotate(q, v), sp(q).apply(v), atol=1e-13)
     # a quarter turn about z sends x to y
@@ -125,10 +119,10 @@ def test_rotate_against_scipy_and_axis_angle():
 def test_axis_angle_round_trip_and_rodrigues(axis, angle):
     q = quat.from_axis_angle(axis, angle)
     np.testing.assert_allclose(quat.norm(q), 1.0, atol=1e-15)
-    np.testing.assert_allclose(quat.to_matrix(q), rot.matrix_3d(axis, angle), atol=1e-13)
+    np.testing.assert_allclose(quat.to_matrix(q), rot.from_axis_angle(axis, angle), atol=1e-13)
     a2, ang2 = quat.to_axis_angle(q)
     assert 0 <= ang2 <= np.pi
-    same_rotation(quat.from_axis_angle(a2, ang2), q, atol=1e-13)
+    assert_same_rotation(quat.from_axis_angle(a2, ang2), q, atol=1e-13)
 
 
 def test_axis_angle_lecture_form_and_identity():
@@ -144,12 +138,12 @@ def test_axis_angle_lecture_form_and_identity():
 
 @given(unit_quat)
 def test_from_matrix_inverts_to_matrix(q):
-    same_rotation(quat.from_matrix(quat.to_matrix(q)), q, atol=1e-14)
+    assert_same_rotation(quat.from_matrix(quat.to_matrix(q)), q, atol=1e-14)
 
 
 def test_to_matrix_is_lecture_matrix_and_scipy():
     rng = np.random.default_rng(2)
-    q = quat.random(300, rng)
+    q = quat.random(shape=300, rng=rng)
     w, x, y, z = q.T
     lecture = np.array([[1 - 2 * y**2 - 2 * z**2, 2 * x * y - 2 * w * z, 2 * x * z + 2 * w * y],
                         [2 * x * y + 2 * w * z, 1 - 2 * x**2 - 2 * z**2, 2 * y * z - 2 * w * x],
@@ -188,7 +182,7 @@ def test_from_matrix_every_branch_near_180_in_mixed_batches():
     assert set(np.argmax(diag, axis=1)) == {0, 1, 2, 3}
     got = quat.from_matrix(m)
     assert np.all(got[:, 0] >= 0)
-    same_rotation(got, q, atol=1e-15)
+    assert_same_rotation(got, q, atol=1e-15)
     # a stacked (2, N/2) batch gives the same answer element by element
     np.testing.assert_array_equal(quat.from_matrix(m.reshape(2, -1, 3, 3)).reshape(-1, 4), got)
     # and each branch alone matches the batch (no cross-talk between masks)
@@ -198,7 +192,7 @@ def test_from_matrix_every_branch_near_180_in_mixed_batches():
 
 def test_from_matrix_against_scipy():
     r = SR.random(1000, random_state=5)
-    same_rotation(quat.from_matrix(r.as_matrix()), quat.from_xyzw(r.as_quat()), atol=1e-14)
+    assert_same_rotation(quat.from_matrix(r.as_matrix()), quat.from_xyzw(r.as_quat()), atol=1e-14)
 
 
 # --------------------------------------------------------------------------- Euler angles
@@ -216,7 +210,7 @@ def test_euler_matches_scipy_and_round_trips(order, extrinsic):
                                atol=1e-14)
     back = quat.to_euler(q, order, extrinsic=extrinsic)
     np.testing.assert_allclose(back, ang, atol=1e-11)          # unique away from gimbal lock
-    np.testing.assert_allclose(quat.to_matrix(quat.from_euler(back, order, extrinsic)),
+    np.testing.assert_allclose(quat.to_matrix(quat.from_euler(back, order, extrinsic=extrinsic)),
                                quat.to_matrix(q), atol=1e-14)
 
 
@@ -232,15 +226,16 @@ def test_euler_near_gimbal_lock_reproduces_the_matrix(order, extrinsic):
         lock = np.array([-np.pi / 2, np.pi / 2])
     offs = np.array([0.0, 1e-12, -1e-12, 1e-9, -1e-9, 1e-7, -1e-7, 1e-5])
     ang[:, 1] = lock[rng.integers(0, 2, n)] + offs[rng.integers(0, len(offs), n)]
-    q = quat.from_euler(ang, order, extrinsic)
-    back = quat.to_euler(q, order, extrinsic)
+    q = quat.from_euler(ang, order, extrinsic=extrinsic)
+    back = quat.to_euler(q, order, extrinsic=extrinsic)
     assert np.all(np.abs(back) <= np.pi + 1e-15)
-    np.testing.assert_allclose(quat.to_matrix(quat.from_euler(back, order, extrinsic)),
+    np.testing.assert_allclose(quat.to_matrix(quat.from_euler(back, order, extrinsic=extrinsic)),
                                quat.to_matrix(q), atol=1e-12)
     # random rotations too (check the matrix, not the angles)
-    qr = quat.random(300, 8)
+    qr = quat.random(shape=300, rng=8)
     np.testing.assert_allclose(
-        quat.to_matrix(quat.from_euler(quat.to_euler(qr, order, extrinsic), order, extrinsic)),
+        quat.to_matrix(quat.from_euler(quat.to_euler(qr, order, extrinsic=extrinsic), order,
+                                       extrinsic=extrinsic)),
         quat.to_matrix(qr), atol=1e-13)
 
 
@@ -254,7 +249,8 @@ def test_euler_exact_gimbal_lock_sets_third_angle_to_zero():
 def test_bvh_channel_order_is_intrinsic_product():
     # BVH "Zrotation Xrotation Yrotation": M = Rz(a) Rx(b) Ry(c)
     a, b, c = 0.4, -0.7, 1.9
-    m = (rot.matrix_3d([0, 0, 1], a) @ rot.matrix_3d([1, 0, 0], b) @ rot.matrix_3d([0, 1, 0], c))
+    m = (rot.from_axis_angle([0, 0, 1], a) @ rot.from_axis_angle([1, 0, 0], b)
+         @ rot.from_axis_angle([0, 1, 0], c))
     np.testing.assert_allclose(quat.to_matrix(quat.from_euler([a, b, c], "ZXY")), m, atol=1e-15)
     np.testing.assert_allclose(quat.to_matrix(quat.from_euler([c, b, a], "yxz", extrinsic=True)),
                                m, atol=1e-15)
@@ -284,17 +280,17 @@ def test_slerp_constant_angular_speed(p, q, t1, t2):
 
 def test_slerp_against_scipy_slerp():
     rng = np.random.default_rng(9)
-    keys = quat.random(2, rng)
+    keys = quat.random(shape=2, rng=rng)
     t = np.linspace(0, 1, 101)
     ours = quat.slerp(keys[0], keys[1], t)
     assert ours.shape == (101, 4)
     ref = Slerp([0, 1], sp(keys))(t).as_quat()
-    same_rotation(ours, quat.from_xyzw(ref), atol=1e-14)
+    assert_same_rotation(ours, quat.from_xyzw(ref), atol=1e-14)
 
 
 def test_slerp_broadcasts_batches_of_pairs():
     rng = np.random.default_rng(10)
-    p, q, t = quat.random(50, rng), quat.random(50, rng), rng.random(50)
+    p, q, t = quat.random(shape=50, rng=rng), quat.random(shape=50, rng=rng), rng.random(50)
     batch = quat.slerp(p, q, t)
     assert batch.shape == (50, 4)
     for i in range(0, 50, 7):
@@ -343,7 +339,7 @@ def test_shortest_path_flag():
     np.testing.assert_allclose(quat.angle_between(p, mid), 0.25, atol=1e-15)
     mid_long = quat.slerp(p, q, 0.5, shortest=False)
     np.testing.assert_allclose(quat.angle_between(p, mid_long), np.pi - 0.25, atol=1e-12)
-    same_rotation(quat.nlerp(p, q, 0.5), mid, atol=1e-15)
+    assert_same_rotation(quat.nlerp(p, q, 0.5), mid, atol=1e-15)
 
 
 # --------------------------------------------------------------------------- exp, log, angles
@@ -392,7 +388,7 @@ def test_xyzw_round_trip():
 
 
 def test_random_is_unit_and_uniform():
-    q = quat.random(200_000, rng=11)
+    q = quat.random(shape=200_000, rng=11)
     np.testing.assert_allclose(quat.norm(q), 1.0, atol=1e-15)
     # Haar measure: the rotation angle phi has density (1 - cos phi) / pi on [0, pi]
     phi = quat.to_axis_angle(q)[1]
@@ -401,9 +397,9 @@ def test_random_is_unit_and_uniform():
     np.testing.assert_allclose(hist / len(q), expect, atol=4e-3)
     # rotated axes are uniform on the sphere: mean ~ 0
     np.testing.assert_allclose(quat.rotate(q, [0, 0, 1.0]).mean(axis=0), 0, atol=1e-2)
-    assert quat.random(None, 0).shape == (4,)
-    assert quat.random((2, 3), np.random.default_rng(0)).shape == (2, 3, 4)
-    np.testing.assert_array_equal(quat.random(5, 1), quat.random(5, 1))
+    assert quat.random(rng=0).shape == (4,)
+    assert quat.random(shape=(2, 3), rng=np.random.default_rng(0)).shape == (2, 3, 4)
+    np.testing.assert_array_equal(quat.random(shape=5, rng=1), quat.random(shape=5, rng=1))
 
 
 # --------------------------------------------------------------------------- bad input
@@ -488,7 +484,7 @@ def test_validation_through_the_result_names_the_input():
 
 def test_mul_accepts_any_memory_layout_and_lists():
     rng = np.random.default_rng(12)
-    p, q = quat.random(20, rng), quat.random(20, rng)
+    p, q = quat.random(shape=20, rng=rng), quat.random(shape=20, rng=rng)
     expect = quat.mul(p, q)
     pf = np.asfortranarray(p)
     wide = np.zeros((20, 8))
@@ -503,7 +499,7 @@ def test_mul_accepts_any_memory_layout_and_lists():
 
 def test_interpolation_shapes():
     rng = np.random.default_rng(13)
-    p, q = quat.random(6, rng), quat.random(6, rng)
+    p, q = quat.random(shape=6, rng=rng), quat.random(shape=6, rng=rng)
     t = np.linspace(0, 1, 5)
     for f in (quat.lerp, quat.nlerp, quat.slerp):
         assert f(p, q, rng.random(6)).shape == (6, 4)
@@ -517,7 +513,7 @@ def test_interpolation_shapes():
 
 def test_slerp_exact_ends_inside_an_array_of_t():
     rng = np.random.default_rng(14)
-    p, q = quat.random(100, rng), quat.random(100, rng)
+    p, q = quat.random(shape=100, rng=rng), quat.random(shape=100, rng=rng)
     t = np.where(np.arange(100) % 2 == 0, 0.0, 1.0)
     r = quat.slerp(p, q, t)
     flip = np.where(np.sum(p * q, axis=1) < 0, -1.0, 1.0)[:, None]
@@ -528,7 +524,7 @@ def test_slerp_exact_ends_inside_an_array_of_t():
 
 @given(unit_quat, unit_quat)
 def test_nlerp_and_slerp_agree_at_the_middle(p, q):
-    same_rotation(quat.nlerp(p, q, 0.5), quat.slerp(p, q, 0.5), atol=1e-12)
+    assert_same_rotation(quat.nlerp(p, q, 0.5), quat.slerp(p, q, 0.5), atol=1e-12)
 
 
 @given(unit_quat, unit_quat, st.floats(-1, 2, allow_nan=False))
@@ -537,7 +533,7 @@ def test_slerp_is_the_geodesic_p_times_power(p, q, t):
     r = quat.mul(quat.conj(p), q)
     r = np.where(r[0] < 0, -r, r)
     ref = quat.mul(p, quat.exp(t * quat.log(r)))
-    same_rotation(quat.slerp(p, q, t), ref, atol=1e-9)
+    assert_same_rotation(quat.slerp(p, q, t), ref, atol=1e-9)
 
 
 def test_lerp_is_componentwise_and_not_normalised():
@@ -552,27 +548,27 @@ def test_lerp_is_componentwise_and_not_normalised():
 @given(arrays(np.float64, 3, elements=st.floats(-4, 4, allow_nan=False)),
        st.sampled_from(ORDERS))
 def test_extrinsic_is_intrinsic_reversed(angles, order):
-    same_rotation(quat.from_euler(angles, order, extrinsic=True),
+    assert_same_rotation(quat.from_euler(angles, order, extrinsic=True),
                   quat.from_euler(angles[::-1], order[::-1]), atol=1e-15)
-    same_rotation(quat.from_euler(angles, order.upper()), quat.from_euler(angles, order),
+    assert_same_rotation(quat.from_euler(angles, order.upper()), quat.from_euler(angles, order),
                   atol=0)
 
 
 @given(unit_quat, st.sampled_from(ORDERS), st.booleans())
 def test_to_euler_ranges(q, order, extrinsic):
-    e = quat.to_euler(q, order, extrinsic)
+    e = quat.to_euler(q, order, extrinsic=extrinsic)
     assert np.all(np.abs(e) <= np.pi)
     if order[0] == order[2]:
         assert 0 <= e[1] <= np.pi
     else:
         assert -np.pi / 2 <= e[1] <= np.pi / 2
-    np.testing.assert_allclose(quat.to_matrix(quat.from_euler(e, order, extrinsic)),
+    np.testing.assert_allclose(quat.to_matrix(quat.from_euler(e, order, extrinsic=extrinsic)),
                                quat.to_matrix(q), atol=1e-12)
 
 
 def test_from_matrix_of_slightly_drifted_matrices_is_unit():
     rng = np.random.default_rng(15)
-    m = quat.to_matrix(quat.random(200, rng)) + 1e-7 * rng.normal(size=(200, 3, 3))
+    m = quat.to_matrix(quat.random(shape=200, rng=rng)) + 1e-7 * rng.normal(size=(200, 3, 3))
     q = quat.from_matrix(m)
     np.testing.assert_allclose(quat.norm(q), 1.0, atol=1e-15)
     np.testing.assert_allclose(quat.to_matrix(q), m, atol=1e-6)
@@ -599,14 +595,14 @@ def test_angle_between_is_angle_of_relative_rotation(p, q):
 @pytest.fixture
 def small_blocks(monkeypatch):
     """Make the blocked code path run on small arrays (blocks of 64 elements)."""
-    monkeypatch.setattr(quat, "_BLOCK", 64)
+    monkeypatch.setattr(quat.algebra, "_BLOCK", 64)
     return 64
 
 
 def test_blocked_results_equal_unblocked(small_blocks):
     rng = np.random.default_rng(16)
     n = 5 * small_blocks + 17                        # several blocks and a ragged last one
-    p, q = quat.random(n, rng), quat.random(n, rng)
+    p, q = quat.random(shape=n, rng=rng), quat.random(shape=n, rng=rng)
     v, t = rng.normal(size=(n, 3)), rng.random(n)
     ulp = dict(rtol=0, atol=3e-16)    # mul's complex SIMD path: see its Notes
     np.testing.assert_allclose(quat.mul(p, q), quat._mul(p, q), **ulp)
@@ -649,9 +645,9 @@ def test_blocked_errors_name_the_global_index(small_blocks):
 
 def test_blocked_path_at_full_size_against_scipy():
     rng = np.random.default_rng(17)
-    n = 2 * quat._BLOCK + 1001
-    p, q, v = quat.random(n, rng), quat.random(n, rng), rng.normal(size=(n, 3))
-    same_rotation(quat.mul(p, q), quat.from_xyzw((sp(p) * sp(q)).as_quat()), atol=1e-14)
+    n = 2 * quat.algebra._BLOCK + 1001
+    p, q, v = quat.random(shape=n, rng=rng), quat.random(shape=n, rng=rng), rng.normal(size=(n, 3))
+    assert_same_rotation(quat.mul(p, q), quat.from_xyzw((sp(p) * sp(q)).as_quat()), atol=1e-14)
     np.testing.assert_allclose(quat.rotate(q, v), sp(q).apply(v), atol=1e-13)
     t = rng.random(n)
     r = quat.slerp(p, q, t)
@@ -660,11 +656,12 @@ def test_blocked_path_at_full_size_against_scipy():
 
 def test_batches_give_bit_identical_results_to_single_calls():
     rng = np.random.default_rng(18)
-    n = 2 * quat._BLOCK + 5
-    p, q, v, t = quat.random(n, rng), quat.random(n, rng), rng.normal(size=(n, 3)), rng.random(n)
+    n = 2 * quat.algebra._BLOCK + 5
+    p, q = quat.random(shape=n, rng=rng), quat.random(shape=n, rng=rng)
+    v, t = rng.normal(size=(n, 3)), rng.random(n)
     batch = (quat.mul(p, q), quat.rotate(q, v), quat.slerp(p, q, t), quat.to_matrix(q),
              quat.from_matrix(quat.to_matrix(q)))
-    for i in (0, 7, quat._BLOCK - 1, quat._BLOCK, n - 1):
+    for i in (0, 7, quat.algebra._BLOCK - 1, quat.algebra._BLOCK, n - 1):
         # mul's complex SIMD path may fuse multiply-adds: equal to the last bit or so
         np.testing.assert_allclose(batch[0][i], quat.mul(p[i], q[i]), rtol=0, atol=3e-16)
         np.testing.assert_array_equal(batch[1][i], quat.rotate(q[i], v[i]))
@@ -683,3 +680,71 @@ def test_huge_inputs_fail_cleanly_without_warnings():
             quat.slerp([1e300, 1e300, 0, 0], quat.identity(), 0.5)
         with pytest.raises(ValueError, match="overflows"):
             quat.mul([1e300, 0, 0, 0], [1e300, 0, 0, 0])
+
+
+# --------------------------------------------------------------------------- signs, angles, kernels
+
+@settings(max_examples=50, deadline=None)
+@given(S.unit_quats(12), st.lists(st.booleans(), min_size=12, max_size=12))
+def test_align_signs_makes_neighbours_positive(q, flips):
+    flipped = np.where(np.array(flips)[:, None], -q, q)
+    a = quat.align_signs(flipped, axis=0)
+    assert np.all(np.sum(a[1:] * a[:-1], axis=-1) >= 0)
+    assert_same_rotation(a, q, atol=0.0)            # only signs change, exactly
+    np.testing.assert_array_equal(a[0], flipped[0])  # the first keeps its sign
+    # the same along another axis of a batch
+    b = quat.align_signs(np.stack([flipped, -flipped], axis=1), axis=0)
+    np.testing.assert_array_equal(b[:, 0], a)
+    np.testing.assert_array_equal(quat.align_signs(flipped[None], axis=1)[0], a)
+    np.testing.assert_array_equal(quat._align_signs_impl(flipped, 0), a)
+
+
+def test_align_signs_edge_cases_and_errors():
+    q = quat.from_axis_angle([0.0, 0, 1], 2.0)
+    np.testing.assert_array_equal(quat.align_signs(-q), -q)           # a single quaternion
+    with pytest.raises(ValueError, match="axis: expected a leading axis"):
+        quat.align_signs(np.ones((3, 4)), axis=1)
+    with pytest.raises(ValueError, match="q: non-finite"):
+        quat.align_signs([[1.0, 0, 0, 0], [np.nan, 0, 0, 0]])
+    with pytest.raises(TypeError):
+        quat.align_signs(np.ones((3, 4)), 0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(S.unit_quats(), S.axes(), S.half_turn_angles, st.floats(0.1, 10))
+def test_angle_between_is_the_relative_angle_at_any_scale(p, axis, angle, scale):
+    q = quat.mul(p, quat.from_axis_angle(axis, angle))
+    got = quat.angle_between(p, scale * q)
+    assert abs(got - angle) < 1e-9
+    assert quat.angle_between(-p, q) == pytest.approx(got, abs=1e-15)
+    assert quat._angle_between_impl(p, q) == pytest.approx(got, abs=1e-12)
+    from animlib.check.metrics import angle_error
+    assert angle_error(p, scale * q) == pytest.approx(got, abs=1e-12)
+
+
+def test_random_takes_shape_and_keyword_rng():
+    np.testing.assert_array_equal(quat.random(shape=(2, 3), rng=5), quat.random((2, 3), rng=5))
+    assert quat.random().shape == (4,)
+    with pytest.raises(TypeError):
+        quat.random(5, 1)
+
+
+def test_options_are_keyword_only():
+    p, q = quat.identity(), quat.from_axis_angle([1.0, 0, 0], 1.0)
+    for f in (quat.lerp, quat.nlerp, quat.slerp):
+        with pytest.raises(TypeError):
+            f(p, q, 0.5, False)
+    with pytest.raises(TypeError):
+        quat.from_euler([0.0, 0, 0], "xyz", True)
+    with pytest.raises(TypeError):
+        quat.to_euler(p, "xyz", True)
+
+
+def test_assert_same_rotation_accepts_minus_q_and_rejects_others():
+    q = quat.from_axis_angle([0.0, 1, 0], [0.5, 3.0])
+    assert_same_rotation(q, -q)
+    assert_same_rotation(q, q * np.array([[1.0], [-1.0]]))
+    with pytest.raises(AssertionError, match="compared up to sign"):
+        assert_same_rotation(q, quat.from_axis_angle([0.0, 1, 0], [0.5, 3.0 + 1e-6]))
+    with pytest.raises(AssertionError, match=r"shape \(\.\.\., 4\)"):
+        assert_same_rotation(q[:, :3], q[:, :3])

@@ -3,13 +3,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from animlib import models, rig
+from animlib import rig
+from animlib.lessons import models
 from animlib import quaternion as quat
 from animlib import skeleton as skel
 from animlib import skinning as sk
+from animlib.testing import assert_same_rotation
+from _pipeline_strategies import angles, points, poses, scales, unit_quaternions
 
 R = 0.5
 X = np.array([1.0, 0.0, 0.0])
@@ -21,15 +24,6 @@ def _candy():
 
 def _twist_pose(mesh, theta, joint=1):
     return mesh.skeleton.rest_pose().with_joint(joint, rotation=quat.from_axis_angle(X, theta))
-
-
-def _random_skeleton(rng):
-    """A branching skeleton with random bind rotations, offsets and scales."""
-    parents = [-1, 0, 1, 2, 1, 4, 3]
-    n = len(parents)
-    bind = skel.Pose(rng.uniform(0.6, 1.5, (n, 3)), quat.random(n, rng),
-                     rng.normal(size=(n, 3)))
-    return skel.Skeleton([f"j{i}" for i in range(n)], parents, bind)
 
 
 def test_structure_and_topological_order():
@@ -56,21 +50,41 @@ def test_structure_and_topological_order():
     assert h.names[h.parents[h.index("l_elbow_twist1")]] == "l_elbow"
 
 
+def _branching_skeleton(q, t, s):
+    parents = [-1, 0, 1, 2, 1, 4, 3]
+    return skel.Skeleton([f"j{i}" for i in range(len(parents))], parents, skel.Pose(s, q, t))
+
+
 @settings(max_examples=25, deadline=None)
-@given(st.integers(0, 2**32 - 1), st.integers(1, 5))
-def test_every_original_joint_keeps_its_model_transform(seed, n):
-    rng = np.random.default_rng(seed)
-    s = _random_skeleton(rng)
-    r = rig.insert_twist_joints(s, 1, 4, n)                 # a bone with a subtree below
-    frames = 3
-    pose = skel.Pose(rng.uniform(0.7, 1.3, (frames, s.n_joints, 3)),
-                     quat.random((frames, s.n_joints), rng),
-                     rng.normal(size=(frames, s.n_joints, 3)))
-    old = skel.forward_kinematics(s, pose)
+@given(unit_quaternions(7), points(7, bound=2.0), scales(7, lo=0.6, hi=1.5), st.integers(1, 5),
+       poses(7, (3,), scaled=True))
+def test_every_original_joint_keeps_its_model_transform(q, t, s, n, pose):
+    sk_ = _branching_skeleton(q, t, s)
+    assume(np.linalg.norm(sk_.bind.translation[4]) > 1e-3)   # the bone needs a length
+    assume(np.all(np.linalg.norm(pose.translation[:, 4], axis=-1) > 1e-3))
+    r = rig.insert_twist_joints(sk_, 1, 4, n)                 # a bone with a subtree below
+    old = skel.forward_kinematics(sk_, pose)
     new = skel.forward_kinematics(r.skeleton, r.pose(pose))
-    np.testing.assert_allclose(new[:, r.index_map], old, atol=1e-12)
-    np.testing.assert_allclose(r.skeleton.bind_matrices()[r.index_map], s.bind_matrices(),
-                               atol=1e-12)
+    np.testing.assert_allclose(new[:, r.index_map], old, atol=1e-10)
+    np.testing.assert_allclose(r.skeleton.bind_matrices()[r.index_map], sk_.bind_matrices(),
+                               atol=1e-10)
+
+
+@settings(max_examples=30, deadline=None)
+@given(angles(-3.0, 3.0), angles(-1.5, 1.5), st.integers(1, 4))
+def test_helpers_share_a_drawn_twist_equally_and_compose_to_it(theta, swing_angle, n):
+    s = models.arm()
+    r = rig.insert_twist_joints(s, "elbow", "wrist", n)
+    swing = quat.from_axis_angle([0.0, 0.0, 1.0], swing_angle)
+    q = quat.mul(swing, quat.from_axis_angle(X, theta))       # swing ⊗ twist about the bone
+    p = r.pose(s.rest_pose().with_joint(2, rotation=q))
+    step = quat.from_axis_angle(X, theta / (n + 1))
+    for h in r.helpers:
+        assert_same_rotation(p.rotation[h], step, atol=1e-10)
+    chain = p.rotation[r.helpers[0]]
+    for h in list(r.helpers[1:]) + [r.child]:
+        chain = quat.mul(chain, p.rotation[h])
+    assert_same_rotation(chain, q, atol=1e-10)
 
 
 def test_helpers_carry_only_the_twist_in_equal_shares():

@@ -13,7 +13,7 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from animlib import site
+from animlib.lessons import site
 
 REPO = Path(__file__).resolve().parents[1]
 NOTEBOOKS = REPO / "notebooks"
@@ -185,6 +185,7 @@ def _lesson_to_execute():
     return max(lessons, key=score)
 
 
+@pytest.mark.notebooks
 def test_real_lessons_site(tmp_path):
     """The repository's lessons: index + one lesson executed, every page written and linked."""
     lesson = _lesson_to_execute()

@@ -10,11 +10,14 @@ from scipy.spatial.transform import Rotation
 from animlib.skeleton import (
     Pose,
     Skeleton,
+    _sqt_to_matrix_impl,
     forward_kinematics,
     matrix_to_sqt,
     model_to_local,
     sqt_to_matrix,
 )
+from animlib.testing import assert_same_rotation
+from _pipeline_strategies import points, poses, scales, skeletons, unit_quaternions
 
 
 def random_unit_quats(rng, shape):
@@ -72,9 +75,15 @@ def test_sqt_order_is_scale_then_rotate_then_translate():
 
 
 def test_sqt_broadcasts_leading_axes():
-    q = random_unit_quats(np.random.default_rng(1), (7, 1))
-    m = sqt_to_matrix(np.ones(3), q, np.zeros((3, 3)))
+    rng = np.random.default_rng(1)
+    q = random_unit_quats(rng, (7, 1))
+    s = rng.uniform(0.5, 2.0, 3)
+    t = rng.normal(size=(3, 3))
+    m = sqt_to_matrix(s, q, t)
     assert m.shape == (7, 3, 4, 4)
+    # every (i, k) entry is the one-by-one matrix of (s, q[i, 0], t[k]), from scipy
+    ref = np.array([[reference_local(s, q[i, 0], t[k]) for k in range(3)] for i in range(7)])
+    np.testing.assert_allclose(m, ref, atol=1e-12)
 
 
 def test_matrix_to_sqt_round_trip_including_180_degrees():
@@ -121,7 +130,7 @@ def test_sqt_to_matrix_rejects_bad_input():
 # ---------------------------------------------------------------- Pose
 
 def test_pose_identity_and_indexing():
-    p = Pose.identity(5, frames=(10,))
+    p = Pose.identity(5, shape=(10,))
     assert p.shape == (10,) and p.n_joints == 5 and len(p) == 10
     assert p[3].shape == () and p[2:6].shape == (4,)
     assert p.joints([0, 2]).n_joints == 2 and p.joints(1).shape == (10,)
@@ -136,7 +145,7 @@ def test_pose_broadcasts_fields():
 
 
 def test_pose_with_joint_and_stack():
-    p = Pose.identity(3, frames=4)
+    p = Pose.identity(3, shape=4)
     q = np.array([0.0, 1.0, 0.0, 0.0])
     p2 = p.with_joint(1, rotation=q)
     np.testing.assert_array_equal(p2.rotation[:, 1], np.tile(q, (4, 1)))
@@ -203,7 +212,7 @@ def test_skeleton_rejects_bad_bind_pose():
     with pytest.raises(ValueError, match="bind_pose: expected 2 joints"):
         Skeleton(["a", "b"], [-1, 0], Pose.identity(3))
     with pytest.raises(ValueError, match="bind_pose: expected 2 joints and no frame axes"):
-        Skeleton(["a", "b"], [-1, 0], Pose.identity(2, frames=3))
+        Skeleton(["a", "b"], [-1, 0], Pose.identity(2, shape=3))
     bad = Pose(np.ones((2, 3)), np.full((2, 4), 0.9), np.zeros((2, 3)))
     with pytest.raises(ValueError, match="bind_pose.rotation.*not unit"):
         Skeleton(["a", "b"], [-1, 0], bad)
@@ -211,18 +220,55 @@ def test_skeleton_rejects_bad_bind_pose():
 
 # ---------------------------------------------------------------- forward kinematics
 
+@st.composite
+def skeleton_and_poses(draw, frames=3):
+    scaled = draw(st.booleans())
+    sk = draw(skeletons(max_joints=12, scaled=scaled))
+    return sk, draw(poses(sk.n_joints, (frames,), scaled=scaled))
+
+
 @settings(max_examples=30, deadline=None)
-@given(n=st.integers(1, 25), seed=st.integers(0, 2**31 - 1), scaled=st.booleans())
-def test_fk_matches_per_joint_reference_on_random_skeletons(n, seed, scaled):
-    rng = np.random.default_rng(seed)
-    sk = random_skeleton(rng, n, scale=scaled)
-    F = 3
-    s = rng.uniform(0.5, 2, (F, n, 3)) if scaled else np.ones((F, n, 3))
-    pose = Pose(s, random_unit_quats(rng, (F, n)), rng.normal(size=(F, n, 3)))
+@given(skeleton_and_poses())
+def test_fk_matches_per_joint_reference_on_random_skeletons(case):
+    sk, pose = case
+    n, F = sk.n_joints, pose.shape[0]
     got = forward_kinematics(sk, pose)
     assert got.shape == (F, n, 4, 4)
     for f in range(F):
         np.testing.assert_allclose(got[f], reference_fk(sk, pose[f]), atol=1e-10)
+    # model_to_local inverts it (up to q ≡ −q)
+    back = model_to_local(sk, got)
+    assert_same_rotation(back.rotation, pose.rotation, atol=1e-8)
+    np.testing.assert_allclose(back.translation, pose.translation, atol=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(scales(5, lo=0.1, hi=4.0), unit_quaternions(5), points(5))
+def test_sqt_matrix_round_trip_property(s, q, t):
+    m = sqt_to_matrix(s, q, t)
+    np.testing.assert_allclose(m, np.stack([reference_local(s[i], q[i], t[i]) for i in range(5)]),
+                               atol=1e-12)
+    s2, q2, t2 = matrix_to_sqt(m)
+    np.testing.assert_allclose(s2, s, rtol=1e-9)
+    np.testing.assert_allclose(t2, t, atol=1e-12)
+    assert_same_rotation(q2, q, atol=1e-9)
+    assert np.all(q2[..., 0] >= 0)
+    # the unvalidated kernel is the same function
+    np.testing.assert_array_equal(_sqt_to_matrix_impl(s, q, t), m)
+
+
+@settings(max_examples=20, deadline=None)
+@given(unit_quaternions(), points(), st.integers(1, 6))
+def test_rest_pose_and_identity_take_a_shape(q, t, frames):
+    sk = Skeleton(["a", "b"], [-1, 0], Pose(np.ones((2, 3)), np.stack([q, q]), np.stack([t, t])))
+    rest = sk.rest_pose(shape=(frames,))
+    assert rest.shape == (frames,)
+    np.testing.assert_array_equal(rest.rotation, np.broadcast_to(sk.bind.rotation, (frames, 2, 4)))
+    ident = Pose.identity(2, shape=frames)
+    np.testing.assert_array_equal(forward_kinematics(sk, ident), np.broadcast_to(np.eye(4),
+                                                                              (frames, 2, 4, 4)))
+    with pytest.raises(TypeError):
+        sk.rest_pose((frames,))           # the shape is keyword-only
 
 
 def test_rotating_one_joint_moves_exactly_its_descendants():
@@ -272,7 +318,7 @@ def test_zero_length_bones_and_single_joint():
     np.testing.assert_array_equal(sk.bone_lengths(), [0, 0, 0])
     np.testing.assert_allclose(sk.bind_matrices(), np.broadcast_to(np.eye(4), (3, 4, 4)))
     one = Skeleton(["only"], [-1])
-    assert forward_kinematics(one, Pose.identity(1, frames=5)).shape == (5, 1, 4, 4)
+    assert forward_kinematics(one, Pose.identity(1, shape=5)).shape == (5, 1, 4, 4)
 
 
 # ---------------------------------------------------------------- model → local
@@ -303,10 +349,11 @@ def test_subset_keeps_bind_positions():
 # ---------------------------------------------------------------- the skeleton view
 
 def test_view_joint_explorer_and_clip_player_change_the_picture():
-    from animlib import models, view
+    from animlib import viz
+    from animlib.lessons import models
 
     sk = models.humanoid()
-    v = view.joint_explorer(sk, ["l_shoulder", "l_elbow"])
+    v = viz.joint_explorer(sk, ["l_shoulder", "l_elbow"])
     before = v.image.copy()
     after = v.set(l_shoulder=60)
     assert (before != after).any(axis=-1).mean() > 0.002
@@ -315,12 +362,12 @@ def test_view_joint_explorer_and_clip_player_change_the_picture():
     bind = sk.bind_positions()
     moved = np.linalg.norm(v.state["model"][:, :3, 3] - bind, axis=1)
     assert moved[sk.index("l_hand")] > 0.1 and moved[sk.index("head")] < 1e-12
-    p = view.clip_player(sk, models.wave(), fps=10)
+    p = viz.clip_player(sk, models.wave(), fps=10)
     first = p.image.copy()
     assert (first != p.set(frame=3)).any()
-    assert p.model.shape == (10, sk.n_joints, 4, 4)
+    assert p.state["frames"].shape == (10, sk.n_joints, 4, 4) and p.times.shape == (10,)
     with pytest.raises(ValueError, match="no joint named"):
-        view.joint_explorer(sk, ["tail"])
+        viz.joint_explorer(sk, ["tail"])
 
 
 # ---------------------------------------------------------------- the exercise checkers

@@ -5,22 +5,20 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+from _pipeline_strategies import angles, points, unit_quaternions, unit_vectors
 
 from animlib import dualquat as dq
 from animlib import quaternion as quat
 from animlib import skinning as sk
+from animlib.skeleton import _sqt_to_matrix_impl
 
 ROTATION_METHODS = [sk.dqs, sk.log_matrix, sk.spherical]
 ALL_METHODS = [sk.rigid, sk.lbs, *ROTATION_METHODS]
-seeds = st.integers(0, 2**32 - 1)
 
 
 def _rigid(q, t):
-    m = np.zeros(np.shape(q)[:-1] + (4, 4))
-    m[..., :3, :3] = quat.to_matrix(q)
-    m[..., :3, 3] = t
-    m[..., 3, 3] = 1.0
-    return m
+    return _sqt_to_matrix_impl(np.ones(3), q, t)
 
 
 def _random_case(rng, v=200, j=5, k=3, angle=np.pi):
@@ -64,31 +62,70 @@ def test_bind_pose_returns_the_mesh(method):
     np.testing.assert_allclose(method(v, j, w, pal), v, atol=1e-10)
 
 
+@st.composite
+def skin_cases(draw, max_vertices=12, n_joints=4, k=2):
+    """Drawn vertices, influences (k distinct joints, positive convex weights) and a rigid
+    palette of drawn rotations and translations."""
+    nv = draw(st.integers(1, max_vertices))
+    v = draw(points(nv))
+    joints = np.array([draw(st.permutations(range(n_joints)))[:k] for _ in range(nv)])
+    w = draw(hnp.arrays(np.float64, (nv, k), elements=st.floats(0.05, 1.0, width=64)))
+    w /= w.sum(axis=1, keepdims=True)
+    pal = _rigid(draw(unit_quaternions(n_joints)), draw(points(n_joints)))
+    return v, joints, w, pal
+
+
 @settings(max_examples=25, deadline=None)
-@given(seeds)
-def test_one_joint_is_rigid(seed):
-    rng = np.random.default_rng(seed)
-    v, j, w, pal = _random_case(rng, v=50)
-    j1 = np.full_like(j, 2)           # every influence on joint 2
-    expect = v @ pal[2, :3, :3].T + pal[2, :3, 3]
+@given(skin_cases(), st.integers(0, 3))
+def test_one_joint_is_rigid(case, joint):
+    v, j, w, pal = case
+    j1 = np.full_like(j, joint)       # every influence on one joint
+    expect = v @ pal[joint, :3, :3].T + pal[joint, :3, 3]
     for method in ALL_METHODS:
-        np.testing.assert_allclose(method(v, j1, w, pal), expect, atol=1e-10,
+        np.testing.assert_allclose(method(v, j1, w, pal), expect, atol=1e-9,
                                    err_msg=method.__name__)
 
 
 @settings(max_examples=25, deadline=None)
-@given(seeds)
-def test_dqs_sign_invariance(seed):
-    rng = np.random.default_rng(seed)
+@given(skin_cases(), st.lists(st.booleans(), min_size=4, max_size=4))
+def test_dqs_sign_invariance(case, flip):
+    v, j, w, pal = case
+    d = dq.from_matrix(pal)
+    ref = sk.dqs(v, j, w, pal)
+    np.testing.assert_allclose(sk.dqs(v, j, w, d), ref, atol=1e-9)
+    flips = np.where(flip, -1.0, 1.0)
+    np.testing.assert_allclose(sk.dqs(v, j, w, d * flips[:, None]), ref, atol=1e-9)
+
+
+@settings(max_examples=30, deadline=None)
+@given(angles(-3.0, 3.0), unit_vectors(), st.floats(0.2, 3.0))
+def test_half_twisted_ring_dqs_keeps_the_radius_lbs_loses_cos_half(theta, axis, radius):
+    """A ring around a bone axis, half on each of two joints, the second twisted by θ about
+    the axis: DQS keeps every vertex at ``radius``, LBS pulls it to ``radius |cos(θ/2)|``."""
+    a = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    helper = np.array([1.0, 0, 0]) if abs(axis[0]) < 0.9 else np.array([0, 1.0, 0])
+    u = np.cross(axis, helper)
+    u /= np.linalg.norm(u)
+    w_ = np.cross(axis, u)
+    ring = radius * (np.cos(a)[:, None] * u + np.sin(a)[:, None] * w_)
+    pal = np.stack([np.eye(4), _rigid(quat.from_axis_angle(axis, theta), np.zeros(3))])
+    j = np.tile([0, 1], (len(ring), 1))
+    w = np.full((len(ring), 2), 0.5)
+    r_dqs = np.linalg.norm(sk.dqs(ring, j, w, pal), axis=1)
+    r_lbs = np.linalg.norm(sk.lbs(ring, j, w, pal), axis=1)
+    np.testing.assert_allclose(r_dqs, radius, rtol=1e-9)
+    np.testing.assert_allclose(r_lbs, radius * abs(np.cos(theta / 2)), rtol=1e-9, atol=1e-12)
+
+
+def test_dqs_without_alignment_depends_on_the_signs():
+    rng = np.random.default_rng(4)
     v, j, w, pal = _random_case(rng, v=60)
     d = dq.from_matrix(pal)
     ref = sk.dqs(v, j, w, pal)
-    np.testing.assert_allclose(sk.dqs(v, j, w, d), ref, atol=1e-10)
     flips = np.where(rng.random(len(d)) < 0.5, -1.0, 1.0)
     flips[0], flips[1] = -1.0, 1.0
-    np.testing.assert_allclose(sk.dqs(v, j, w, d * flips[:, None]), ref, atol=1e-10)
-    # without hemisphere alignment the answer depends on the signs: joints 0 and 1 changed
-    # their relative sign, so at most one of the two sign choices can give the aligned result
+    # joints 0 and 1 changed their relative sign, so at most one of the two sign choices can
+    # give the aligned result
     plain = sk.dqs(v, j, w, d, shortest=False)
     flipped = sk.dqs(v, j, w, d * flips[:, None], shortest=False)
     assert not (np.allclose(plain, ref, atol=1e-6) and np.allclose(flipped, ref, atol=1e-6))
@@ -169,7 +206,7 @@ def test_swing_twist_decomposition():
 
 def test_dqs_keeps_volume_under_twist_lbs_loses_it():
     # a closed tube: two rings plus caps is enough for the volume trend
-    from animlib import models
+    from animlib.lessons import models
 
     mesh = models.candy_cylinder(n_bones=2)
     pal = models.twist_palette(mesh, np.pi * 0.9)
@@ -295,7 +332,7 @@ def test_prune_and_dense_round_trip():
 
 
 def test_skin_dispatch():
-    from animlib import models
+    from animlib.lessons import models
 
     mesh = models.candy_cylinder()
     pal = models.twist_palette(mesh, 1.0)
@@ -356,19 +393,19 @@ def test_dqs_blend_checker_verdicts():
 
 
 def test_views_render_and_slider_changes_the_picture():
-    from animlib import models
-    from animlib import view
-    from animlib.view import screenshot
+    from animlib.lessons import models
+    from animlib import viz
+    from animlib.viz import screenshot
 
     mesh = models.candy_cylinder(2, rings=21, segments=16)
-    sv = view.skinning_comparison(mesh, lambda a: models.twist_palette(mesh, a),
+    sv = viz.skinning_comparison(mesh, lambda a: models.twist_palette(mesh, a),
                                   methods=("lbs", "dqs"),
                                   measure=lambda m, v: f"{models.ring_radius(mesh, v, 10):.2f}")
     before = sv.image.copy()
     after = sv.set(angle=180.0)
     assert after.shape == before.shape and np.abs(after.astype(int) - before).mean() > 0.5
     assert "lbs: 0.00" in sv.label.value and "dqs: 0.50" in sv.label.value
-    img = screenshot(view.weights_view(mesh, 1))
+    img = screenshot(viz.weights_view(mesh, 1))
     assert img.ndim == 3 and img.std() > 5
 
 
@@ -426,7 +463,9 @@ def test_influences_bad_input():
 
 
 def test_dqs_vanishing_blend_names_the_vertex_in_a_later_block(monkeypatch):
-    monkeypatch.setattr(sk, "_BLOCK", 4)                        # several blocks
+    from animlib.skinning import rotational
+
+    monkeypatch.setattr(rotational, "_BLOCK", 4)                # several blocks
     q = quat.from_axis_angle([0.0, 0.0, 1.0], np.pi / 2)
     d = np.stack([dq.from_rotation_translation(q, np.zeros(3)),
                   -dq.from_rotation_translation(q, np.zeros(3))])

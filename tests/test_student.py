@@ -1,4 +1,4 @@
-"""Tests of ``animlib.student``: student copies of the lessons with solutions replaced by stubs."""
+"""Tests of ``animlib.lessons.student``: student copies of the lessons, solutions as stubs."""
 from __future__ import annotations
 
 import os
@@ -11,8 +11,8 @@ import nbformat
 import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook, new_output
 
-from animlib import student
-from animlib.student import STUB, strip_notebook, strip_source, write_student_copies
+from animlib.lessons import student
+from animlib.lessons.student import STUB, strip_notebook, strip_source, write_student_copies
 
 REPO = Path(__file__).resolve().parents[1]
 LESSONS = REPO / "notebooks"
@@ -208,7 +208,7 @@ def test_command_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "02_b.ipynb, cell 0, line 2" in err
     # and as a module, the way the dev script calls it
-    proc = subprocess.run([sys.executable, "-m", "animlib.student", str(src / "nope"),
+    proc = subprocess.run([sys.executable, "-m", "animlib.lessons.student", str(src / "nope"),
                            str(tmp_path / "u")], capture_output=True, text=True, cwd=REPO)
     assert proc.returncode == 2 and "is not a folder" in proc.stderr
 

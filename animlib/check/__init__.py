@@ -28,7 +28,7 @@ from the picture.**
 as the last line of a cell: :func:`expect` returns the result (so the card
 shows) when it passed *or* was not attempted, and raises ``AssertionError``
 (after showing the card) otherwise. So the teacher copy (solutions in place)
-must pass in CI, and the student copy (``python -m animlib.student``, every
+must pass in CI, and the student copy (``python -m animlib.lessons.student``, every
 solution replaced by ``raise NotImplementedError``) runs to the end with every
 check "not attempted".
 

@@ -7,10 +7,7 @@ Nothing here knows about quaternions or curves; the topic modules
 """
 from __future__ import annotations
 
-import base64
 import functools
-import html
-import io
 import math
 import os
 import signal
@@ -23,6 +20,9 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
 import numpy as np
+
+from ..viz._png import encode_png
+from . import _card
 
 __all__ = [
     "Case",
@@ -202,18 +202,7 @@ class SubResult:
 
     def worst_text(self) -> str:
         """The worst error with its unit, e.g. ``"0.31 rad (17.8°)"``."""
-        return _fmt_err(self.worst, self.unit)
-
-
-def _fmt_err(e: float | None, unit: str) -> str:
-    if e is None:
-        return "—"
-    if not math.isfinite(e):
-        return "∞"
-    s = f"{e:.3g}"
-    if unit == "rad":
-        return f"{s} rad ({math.degrees(e):.3g}°)"
-    return f"{s} {unit}".rstrip()
+        return _card.fmt_err(self.worst, self.unit)
 
 
 class CheckResult:
@@ -323,7 +312,7 @@ class CheckResult:
                 canvas = FigureCanvasAgg(pic)
                 canvas.draw()
                 self._image = np.asarray(canvas.buffer_rgba())[..., :3].copy()
-            self._png = _png_bytes(self._image)
+            self._png = encode_png(self._image)
         except Exception as exc:  # a picture must never break the verdict
             self.picture_error = f"{type(exc).__name__}: {exc}"
             self._figure = self._image = self._png = None
@@ -343,89 +332,17 @@ class CheckResult:
         self._make_picture()
         return self._png
 
-    # -- display -------------------------------------------------------------
+    # -- display (animlib/check/_card.py) ------------------------------------
     def _headline(self) -> str:
-        n_ok = sum(s.passed for s in self.subtests)
-        mark = {"passed": "✓", "failed": "✗", "not attempted": "…", "error": "✗"}[self.status]
-        head = f"check.{self.name}: {mark} {self.status}"
-        if self.status in ("passed", "failed"):
-            head += f" ({n_ok}/{len(self.subtests)} sub-tests passed)"
-        return head
+        return _card.headline(self)
 
     def __str__(self) -> str:
-        lines = [self._headline()]
-        if self.message:
-            lines.append(f"  {self.message}")
-        if self.status == "not attempted" and self.subtests:
-            lines.append("  it will check: " + "; ".join(s.name for s in self.subtests))
-        if self.status != "not attempted":
-            for s in self.subtests:
-                mark = "✓" if s.passed else "✗"
-                line = f"  {mark} {s.name}: worst error {s.worst_text()}"
-                if s.where:
-                    line += f" at {s.where}"
-                line += f" (tolerance {_fmt_err(s.tol, s.unit)})"
-                lines.append(line)
-                if not s.passed:
-                    if s.problem:
-                        lines.append(f"      problem: {s.problem}")
-                    if s.hint:
-                        lines.append(f"      hint: {s.hint}")
-        return "\n".join(lines)
+        return _card.as_text(self)
 
     __repr__ = __str__
 
     def _repr_html_(self) -> str:
-        colour = {"passed": "#1a7f37", "failed": "#cf222e", "not attempted": "#6e7781",
-                  "error": "#cf222e"}[self.status]
-        e = html.escape
-        rows = []
-        if self.status != "not attempted":
-            for s in self.subtests:
-                mark = ("<span style='color:#1a7f37'>✓</span>" if s.passed
-                        else "<span style='color:#cf222e'>✗</span>")
-                detail = ""
-                if not s.passed:
-                    bits = []
-                    if s.problem:
-                        bits.append(f"<b>problem:</b> {e(s.problem)}")
-                    if s.hint:
-                        bits.append(f"<b>hint:</b> {e(s.hint)}")
-                    detail = "<br>".join(bits)
-                rows.append(
-                    f"<tr><td style='font-size:1.2em'>{mark}</td><td>{e(s.name)}</td>"
-                    f"<td>{e(s.worst_text())}</td><td>{e(s.where)}</td>"
-                    f"<td style='color:#57606a'>{detail}</td></tr>")
-        table = ""
-        if rows:
-            table = ("<table style='border-collapse:collapse;margin:4px 0'>"
-                     "<tr style='text-align:left'><th></th><th>sub-test</th><th>worst error</th>"
-                     "<th>where</th><th></th></tr>" + "".join(rows) + "</table>")
-        msg = f"<div>{e(self.message)}</div>" if self.message else ""
-        if self.status == "not attempted" and self.subtests:
-            msg += ("<div style='color:#57606a'>it will check: "
-                    + "; ".join(e(s.name) for s in self.subtests) + "</div>")
-        img = ""
-        png = self.png
-        if png is not None:
-            b64 = base64.b64encode(png).decode("ascii")
-            img = (f"<img alt='check.{e(self.name)} picture' style='max-width:100%' "
-                   f"src='data:image/png;base64,{b64}'/>")
-        elif self.picture_error:
-            img = f"<div style='color:#6e7781'>(no picture: {e(self.picture_error)})</div>"
-        return (f"<div class='animlib-check' data-status='{e(self.status)}' "
-                f"style='border:2px solid {colour};border-radius:6px;padding:6px 10px;"
-                f"margin:4px 0'>"
-                f"<div style='font-weight:bold;color:{colour}'>{e(self._headline())}</div>"
-                f"{msg}{table}{img}</div>")
-
-
-def _png_bytes(img: np.ndarray) -> bytes:
-    from matplotlib.image import imsave
-
-    buf = io.BytesIO()
-    imsave(buf, img, format="png")
-    return buf.getvalue()
+        return _card.as_html(self)
 
 
 # -- running -------------------------------------------------------------------

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from animlib import blend as _blend
-from animlib import models
+from animlib.lessons import models
 from animlib import quaternion as quat
 from animlib.skeleton import Pose, forward_kinematics
 
@@ -78,7 +78,8 @@ def _poses(arrays):
 
 def _random_pose_array(rng, J, scale=True):
     s = rng.uniform(0.7, 1.4, (J, 3)) if scale else np.ones((J, 3))
-    return np.concatenate([s, quat.random(J, rng), rng.normal(scale=0.2, size=(J, 3))], -1)
+    return np.concatenate([s, quat.random(shape=J, rng=rng),
+                           rng.normal(scale=0.2, size=(J, 3))], -1)
 
 
 def _humanoid_pose_array(clip_name, phase):
@@ -248,7 +249,7 @@ _s3_metric.unit = "× bound"
 
 def _s3_random(rng):
     return [Case((q, b), f"random rotation, {b} bits") for q, b in
-            zip(quat.random(6, rng), (16, 16, 12, 12, 10, 20), strict=True)]
+            zip(quat.random(shape=6, rng=rng), (16, 16, 12, 12, 10, 20), strict=True)]
 
 
 def _s3_largest(rng):

@@ -100,7 +100,8 @@ def hermite_basis(fn):
 
 
 def _kb_reference(p_prev, p, p_next, tension, continuity, bias):
-    kb = curves.KochanekBartels(np.stack([p_prev, p, p_next]), tension, continuity, bias)
+    kb = curves.KochanekBartels(np.stack([p_prev, p, p_next]), tension=tension,
+                                continuity=continuity, bias=bias)
     return np.stack([kb.outgoing[1], kb.incoming[1]])
 
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from animlib import ik
-from animlib.ik import _project_angle, _rotate_about
+from animlib.rotation import from_axis_angle
 
 from . import metrics, pictures
 from ._core import Case, SubTest, checker
@@ -40,13 +40,13 @@ def ccd_reference(pivot, axis, effector, target, angle, lower, upper):
     axis = np.asarray(axis, dtype=float)
     axis = axis / np.linalg.norm(axis)
     d = ik.ccd_step(pivot, axis, effector, target)
-    return float(_project_angle(angle + d, lower, upper))
+    return float(ik.project_angle(angle + d, lower, upper))
 
 
 def _effector_after(case, new_angle):
     pivot, axis, effector, target, angle, lower, upper = case.args
     axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    return pivot + _rotate_about(effector - pivot, axis, np.asarray(new_angle - angle))
+    return pivot + from_axis_angle(axis, new_angle - angle) @ (effector - pivot)
 
 
 @metrics.with_unit("")
@@ -94,7 +94,7 @@ def _ccd_cases(limited):
                 best = angle + float(ik.ccd_step(*args[:4]))
                 if lo <= best <= hi:
                     continue
-                if abs(np.clip(best, lo, hi) - _project_angle(best, lo, hi)) > 1e-12:
+                if abs(np.clip(best, lo, hi) - ik.project_angle(best, lo, hi)) > 1e-12:
                     continue
                 label = (f"limited: angle {angle:.2f} in [{lo:.2f}, {hi:.2f}], "
                          f"axis {_vec(args[1])}")
@@ -126,7 +126,8 @@ def _ccd_plane(rec):
     case = rec.case
     pivot, axis, effector, target = case.args[:4]
     axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    e1 = ik._any_perpendicular(axis)
+    e1 = np.cross(axis, np.eye(3)[np.argmin(np.abs(axis))])     # a unit vector ⊥ axis
+    e1 /= np.linalg.norm(e1)
     e2 = np.cross(axis, e1)
 
     def xy(p):

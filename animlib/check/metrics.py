@@ -40,20 +40,19 @@ def with_unit(unit: str):
 def angle_error(q, r) -> np.ndarray:
     """Rotation angle (radians, in [0, π]) between quaternions, treating q and −q alike.
 
-    Both are normalised first (a zero quaternion gives ``inf``); the angle is
-    ``4·atan2(|a − s b|, |a + s b|)`` with ``s = sign(a·b)``, which stays
-    accurate for tiny and for near-180° differences (unlike ``arccos``).
+    A zero quaternion gives ``inf``; otherwise the angle is the library's one
+    formula, :func:`animlib.quaternion.angle_between` (scale-invariant, accurate
+    for tiny and for near-180° differences, unlike ``arccos``).
     Shapes ``(..., 4)`` -> ``(...)``.
     """
+    from animlib.quaternion import _angle_between_impl
+
     q = np.asarray(q, dtype=float)
     r = np.asarray(r, dtype=float)
     nq = np.linalg.norm(q, axis=-1, keepdims=True)
     nr = np.linalg.norm(r, axis=-1, keepdims=True)
     with np.errstate(all="ignore"):
-        a, b = q / nq, r / nr
-        s = np.where(np.sum(a * b, axis=-1, keepdims=True) < 0, -1.0, 1.0)
-        ang = 4.0 * np.arctan2(np.linalg.norm(a - s * b, axis=-1),
-                               np.linalg.norm(a + s * b, axis=-1))
+        ang = _angle_between_impl(q / nq, r / nr)        # normalised: no overflow
     bad = (nq[..., 0] == 0) | (nr[..., 0] == 0) | ~np.isfinite(ang)
     return np.where(bad, np.inf, ang)
 

@@ -9,9 +9,13 @@ here build them for you:
 - :func:`points_2d` — 2D points or curves (e.g. curve positions on a t grid),
   matplotlib.
 - :func:`frames_3d` — 3D arrows per case (rotated frames, rotated vectors),
-  rendered off-screen with pyvista (env ``VTK_DEFAULT_OPENGL_WINDOW=vtkEGLRenderWindow``)
-  and framed in a matplotlib figure with a caption; falls back to matplotlib's
-  3D axes when VTK cannot render.
+  rendered off-screen with pyvista (set up for headless rendering by
+  :mod:`animlib.viz.scene`) and framed in a matplotlib figure with a caption;
+  falls back to matplotlib's 3D axes when VTK cannot render.
+
+The colours are the library's one error scale, :func:`animlib.viz.colors.error_colour`
+(green up to the tolerance, through yellow to red at a thousand times it), and its
+:data:`~animlib.viz.colors.GHOST` grey; both are re-exported here for custom pictures.
 
 Figures are made with :class:`matplotlib.figure.Figure` directly (not pyplot),
 so they never leak into a notebook's inline output or an ipympl canvas.
@@ -23,23 +27,9 @@ from typing import Callable
 
 import numpy as np
 
+from ..viz.colors import GHOST, error_colour
+
 __all__ = ["error_colour", "pick", "new_figure", "series", "points_2d", "frames_3d", "GHOST"]
-
-#: Colour of the reference ("ghost") drawing.
-GHOST = (0.62, 0.62, 0.62)
-
-
-def error_colour(err: float, tol: float) -> tuple:
-    """RGB colour for an error: green up to ``tol``, through yellow to red at ``1000·tol``."""
-    from matplotlib import colormaps
-
-    if not math.isfinite(err):
-        x = 1.0
-    elif err <= tol or tol <= 0:
-        x = 0.0 if err <= tol else 1.0
-    else:
-        x = min(1.0, 0.15 + 0.85 * math.log10(err / tol) / 3.0)
-    return tuple(float(c) for c in colormaps["RdYlGn_r"](0.05 + 0.9 * x)[:3])
 
 
 def pick(result, n: int = 8, *, usable: Callable | None = None) -> list:
@@ -109,6 +99,16 @@ def _panel_title(ax, rec) -> None:
                  fontsize=8, color="#1a7f37" if rec.ok else "#cf222e")
 
 
+def _keep_flat_readable(ax, *ys) -> None:
+    """A flat series (rounding noise only, e.g. 6e-16) gets a readable unit-wide axis, no offset."""
+    y = np.concatenate([np.ravel(v) for v in ys])
+    y = y[np.isfinite(y)]
+    if y.size and np.ptp(y) <= 1e-9 * max(1.0, float(np.abs(y).max())):
+        mid = float(np.round(y.mean(), 9))
+        ax.set_ylim(mid - 0.05 * max(1.0, abs(mid)), mid + 0.05 * max(1.0, abs(mid)))
+        ax.ticklabel_format(axis="y", useOffset=False, style="plain")
+
+
 def series(extract: Callable, *, xlabel: str, ylabel: str, title: str = "",
            n: int = 4, usable: Callable | None = None,
            errors: Callable | None = None) -> Callable:
@@ -146,6 +146,7 @@ def series(extract: Callable, *, xlabel: str, ylabel: str, title: str = "",
             ax.scatter(x, y_out, c=cols, s=22, edgecolors="k", linewidths=0.4,
                        label="yours", zorder=2)
             _mark_worst(ax, rec, worst, err, x, y_out)
+            _keep_flat_readable(ax, y_ref, y_out)
             _panel_title(ax, rec)
             ax.set_xlabel(xlabel, fontsize=8)
             ax.tick_params(labelsize=7)
@@ -201,7 +202,7 @@ def _arrow_template(tip_radius: float, shaft_radius: float):
     """Points ``(n, 3)`` and triangles ``(m, 3)`` of a unit arrow along +x (cached)."""
     key = (tip_radius, shaft_radius)
     if key not in _ARROW_TEMPLATES:
-        import pyvista as pv
+        from ..viz.scene import pv
 
         a = pv.Arrow(start=(0, 0, 0), direction=(1, 0, 0), tip_radius=tip_radius,
                      shaft_radius=shaft_radius, tip_resolution=12,
@@ -213,7 +214,7 @@ def _arrow_template(tip_radius: float, shaft_radius: float):
 
 def _arrows_mesh(origins, dirs, tip_radius: float, shaft_radius: float):
     """One PolyData with an arrow from each origin along each direction (length = |d|)."""
-    import pyvista as pv
+    from ..viz.scene import pv
 
     pts, tris = _arrow_template(tip_radius, shaft_radius)
     o = np.asarray(origins, dtype=float).reshape(-1, 3)
@@ -234,7 +235,7 @@ def _arrows_mesh(origins, dirs, tip_radius: float, shaft_radius: float):
 
 def _pyvista_arrows(items, spacing: float, height: int = 200) -> np.ndarray:
     """Render ``items`` = [(ref_dirs, out_dirs, colour, is_worst)] side by side; RGB array."""
-    import pyvista as pv
+    from ..viz.scene import pv
 
     width = int(height * ((len(items) - 1) * spacing + 3.1) / 3.1)
     pl = pv.Plotter(off_screen=True, window_size=[width, height])

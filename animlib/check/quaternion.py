@@ -49,7 +49,7 @@ def _vec(v) -> str:
 
 
 def _random_pairs(rng, n: int, same_hemisphere: bool = True):
-    p, q = quat.random(n, rng), quat.random(n, rng)
+    p, q = quat.random(shape=n, rng=rng), quat.random(shape=n, rng=rng)
     if same_hemisphere:
         q = q * np.where(np.sum(p * q, axis=-1) < 0, -1.0, 1.0)[:, None]
     return p, q
@@ -78,7 +78,7 @@ _frames = pictures.frames_3d(_frame_dirs)
 
 
 def _mul_identity(rng):
-    q = quat.random(None, rng)
+    q = quat.random(rng=rng)
     i = quat.identity()
     return [Case((i, q), f"p = identity, q = {_describe(q)}"),
             Case((q, i), f"p = {_describe(q)}, q = identity"),
@@ -142,7 +142,7 @@ def mul(fn):
 
 def _conj_cases(rng):
     qs = [quat.identity(), _qa(X, 90), _qa((1, 2, 2), 180), 2.5 * _qa(Y, 40)]
-    qs += list(quat.random(4, rng))
+    qs += list(quat.random(shape=4, rng=rng))
     return [Case((q,), f"q = {_describe(q)}") for q in qs]
 
 
@@ -258,7 +258,7 @@ def _rot_sign(rng):
 
 
 def _rot_random(rng):
-    qs = quat.random(6, rng)
+    qs = quat.random(shape=6, rng=rng)
     vs = rng.normal(size=(6, 3)) * rng.uniform(0.5, 3.0, size=(6, 1))
     cases = [_rot_case(q, v) for q, v in zip(qs, vs, strict=True)]
     cases.append(_rot_case(qs[0], (0.0, 0.0, 0.0)))
@@ -306,7 +306,7 @@ def _m_identity(rng):
 
 
 def _m_random(rng):
-    return [_m_case(q) for q in quat.random(6, rng)]
+    return [_m_case(q) for q in quat.random(shape=6, rng=rng)]
 
 
 def _m_columns(rng):
@@ -382,7 +382,7 @@ def _endpoints(rng):
 
 
 def _equal(rng):
-    p = quat.random(2, rng)
+    p = quat.random(shape=2, rng=rng)
     near = quat.mul(p[1], _qa(X, np.degrees(1e-9)))
     return [_interp_case(p[0], p[0], 0.3, "p = q"), _interp_case(p[1], p[1], 0.5, "p = q"),
             _interp_case(p[1], near, 0.7, "1e-9 rad apart"),
@@ -393,7 +393,7 @@ def _shortest(rng):
     p, q = _random_pairs(rng, 3)
     cases = [_grid_case(a, -b, [0.0, 0.5, 1.0], "p·q < 0") for a, b in zip(p, q, strict=True)]
     cases.append(_grid_case(_qa(Z, 10), -_qa(Z, 350), [0.0, 0.5, 1.0], "p·q < 0"))
-    r = quat.random(None, rng)
+    r = quat.random(rng=rng)
     cases.append(_grid_case(r, -r, [0.0, 0.5, 1.0], "antipodal q = −p"))
     return cases
 
@@ -499,7 +499,7 @@ def _nlerp_norm(rng):
 def _nlerp_shortest(rng):
     p, q = _random_pairs(rng, 3)
     cases = [_grid_case(a, -b, [0.0, 0.3, 0.5, 1.0], "p·q < 0") for a, b in zip(p, q, strict=True)]
-    r = quat.random(None, rng)
+    r = quat.random(rng=rng)
     cases.append(_grid_case(r, -r, [0.0, 0.5, 1.0], "antipodal q = −p"))
     return cases
 

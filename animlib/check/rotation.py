@@ -100,7 +100,7 @@ def _m3_nonunit(rng):
 
 
 @checker(
-    reference=rotation.matrix_3d,
+    reference=rotation.from_axis_angle,
     subtests=[
         SubTest("angle 0 gives I", _m3_zero, metrics.close, TOL_ABS,
                 "R = I + sin φ K + (1 − cos φ) K²: at φ = 0 only I is left."),
@@ -123,7 +123,7 @@ def matrix_3d(fn):
 
     ``fn`` receives ``axis`` (shape ``(3,)``, any non-zero length) and ``angle``
     (a float, radians, right-hand rule) and returns the 3×3 rotation matrix
-    acting on column vectors. Reference: :func:`animlib.rotation.matrix_3d`.
+    acting on column vectors. Reference: :func:`animlib.rotation.from_axis_angle`.
     """
 
 
@@ -140,7 +140,7 @@ def _fm_identity(rng):
 
 def _fm_general(rng):
     cases = [_mq(X, 90.0), _mq((1, 2, 3), 40.0), _mq(Z, -120.0)]
-    for q in quat.random(4, rng):
+    for q in quat.random(shape=4, rng=rng):
         a, ang = quat.to_axis_angle(q)
         cases.append(_mq(a, np.degrees(ang)))
     return cases

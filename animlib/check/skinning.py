@@ -25,6 +25,7 @@ from animlib import dualquat
 from animlib import quaternion as quat
 from animlib import skinning as sk
 
+from ..viz.colors import error_colours
 from . import pictures
 from ._core import Case, SubTest, checker
 
@@ -44,13 +45,13 @@ _vertex_distance.unit = "m"
 
 
 def _candy(rings=17, segments=14):
-    from animlib import models
+    from animlib.lessons import models
 
     return models.candy_cylinder(2, radius=0.5, length=4.0, rings=rings, segments=segments)
 
 
 def _twist(mesh, angle):
-    from animlib import models
+    from animlib.lessons import models
 
     return models.twist_palette(mesh, angle)
 
@@ -101,7 +102,7 @@ def _mesh_picture(result):
     recs = pictures.pick(result, 4, usable=lambda r: r.ref is not None and r.ref.ndim == 2)
     if not recs:
         return None
-    import pyvista as pv
+    from ..viz.scene import pv
 
     worst = result.worst
     pl = pv.Plotter(off_screen=True, window_size=[300 * len(recs), 260], shape=(1, len(recs)),
@@ -123,9 +124,8 @@ def _mesh_picture(result):
             err = np.linalg.norm(out - ref, axis=1)
             ok = np.isfinite(out).all(axis=1)
             if ok.any():
-                cols = np.array([pictures.error_colour(float(e), tol) for e in err[ok]])
                 cloud = pv.PolyData(out[ok])
-                cloud["rgb"] = (255 * cols).astype(np.uint8)
+                cloud["rgb"] = error_colours(err[ok], tol)
                 pl.add_points(cloud, scalars="rgb", rgb=True, point_size=7,
                               render_points_as_spheres=True)
             if rec is worst and not rec.ok and np.isfinite(err).any():

@@ -15,7 +15,7 @@ Conventions used here
   ``R = Rz · Rx · Ry`` (acting on column vectors). Any order and any subset of
   the three axes is accepted, as is a joint with no channels.
 - End sites are not joints of the returned skeleton; their offsets are kept in
-  :attr:`Motion.end_sites` (written back by :func:`save`, and shown by
+  :attr:`animlib.motion.Motion.end_sites` (written back by :func:`save`, and shown by
   ``world_positions(end_sites=True)``).
 - Memory is bounded by the file's real size: the declared frame count is checked
   against the data, never used to allocate.
@@ -28,17 +28,17 @@ data.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from animlib import quaternion as quat
 from animlib._validate import as_float_array
-from animlib.clip import Clip, align_signs
-from animlib.skeleton import Pose, Skeleton, forward_kinematics
+from animlib.motion import Motion
+from animlib.skeleton import Pose, Skeleton
 
-__all__ = ["Motion", "load", "loads", "save", "dumps", "BVHError"]
+__all__ = ["load", "loads", "save", "dumps", "from_channels", "channel_data",
+           "default_channels", "BVHError"]
 
 _POS = {"Xposition": 0, "Yposition": 1, "Zposition": 2}
 _ROT = {"Xrotation": 0, "Yrotation": 1, "Zrotation": 2}
@@ -53,179 +53,139 @@ class BVHError(ValueError):
         self.line = line
 
 
-@dataclass
-class Motion:
-    """A motion-capture take: a skeleton, per-frame channel values and a frame time.
+def from_channels(skeleton: Skeleton, channels, data, frame_time: float, *, end_sites=None,
+                  name: str = "") -> Motion:
+    """A :class:`~animlib.motion.Motion` from BVH channel values (the file's numbers).
 
-    Attributes
+    Parameters
     ----------
     skeleton : Skeleton
-        Joints named as in the file; bind pose = offsets, identity rotations.
-    channels : tuple of tuple of str
-        The file's channel names per joint, in order.
-    data : ndarray, shape (F, C)
-        Channel values per frame as in the file (length unit, degrees).
+        ``J`` joints; the bind translations are the joints' offsets.
+    channels : sequence of tuple of str, length J
+        Each joint's channel names (``Xposition`` … ``Zrotation``), in order.
+    data : array_like, shape (F, C)
+        Channel values per frame (length unit, degrees), ``C`` the total
+        number of channels.
     frame_time : float
         Seconds per frame.
-    end_sites : dict of int to ndarray (3,)
-        Offsets of the end sites, keyed by their parent joint.
+    end_sites : dict of int to array_like (3,), optional
+        End-site offsets keyed by their parent joint.
+    name : str, keyword-only
+
+    Returns
+    -------
+    Motion
+        With the channel layout kept in ``channels`` (for :func:`save`).
+
+    See Also
+    --------
+    channel_data : the inverse, channel values of a motion.
     """
+    data = as_float_array(data, "data")
+    channels = tuple(tuple(c) for c in channels)
+    n = sum(len(c) for c in channels)
+    if data.ndim != 2 or data.shape[1] != n:
+        raise ValueError(f"data: expected shape (F, {n}) for the channels, got {data.shape}")
+    if len(channels) != skeleton.n_joints:
+        raise ValueError(f"channels: expected {skeleton.n_joints} joint entries, "
+                         f"got {len(channels)}")
+    pose = _channels_to_pose(skeleton, channels, data)
+    return Motion(skeleton, pose, frame_time, dict(end_sites or {}), name, channels)
 
-    skeleton: Skeleton
-    channels: tuple
-    data: np.ndarray
-    frame_time: float
-    end_sites: dict = field(default_factory=dict)
-    name: str = ""
 
-    def __post_init__(self):
-        self.data = as_float_array(self.data, "data")
-        n = sum(len(c) for c in self.channels)
-        if self.data.ndim != 2 or self.data.shape[1] != n:
-            raise ValueError(f"data: expected shape (F, {n}) for the channels, "
-                             f"got {self.data.shape}")
-        if len(self.channels) != self.skeleton.n_joints:
-            raise ValueError(f"channels: expected {self.skeleton.n_joints} joint entries, "
-                             f"got {len(self.channels)}")
-        if not (np.isfinite(self.frame_time) and self.frame_time > 0):
-            raise ValueError(f"frame_time: expected a positive number, got {self.frame_time!r}")
-        self._pose = None
+def default_channels(n_joints: int) -> tuple:
+    """The channel layout :func:`save` writes when a motion has none.
 
-    # -- shape ---------------------------------------------------------------------
-    @property
-    def n_frames(self) -> int:
-        return self.data.shape[0]
+    Parameters
+    ----------
+    n_joints : int
 
-    @property
-    def fps(self) -> float:
-        return 1.0 / self.frame_time
+    Returns
+    -------
+    tuple of tuple of str, length ``n_joints``
+        ``Xposition Yposition Zposition Zrotation Xrotation Yrotation`` for
+        the root, ``Zrotation Xrotation Yrotation`` for every other joint.
 
-    @property
-    def duration(self) -> float:
-        """Time of the last frame, ``(F - 1) · frame_time``."""
-        return max(self.n_frames - 1, 0) * self.frame_time
+    See Also
+    --------
+    channel_data, save
+    """
+    rot = ("Zrotation", "Xrotation", "Yrotation")
+    return (tuple(_POS) + rot,) + (rot,) * (int(n_joints) - 1)
 
-    @property
-    def times(self) -> np.ndarray:
-        return np.arange(self.n_frames) * self.frame_time
 
-    def __repr__(self) -> str:
-        return (f"Motion({self.name!r}, {self.skeleton.n_joints} joints, {self.n_frames} frames "
-                f"at {self.fps:g} fps)")
+def channel_data(motion: Motion, channels=None) -> np.ndarray:
+    """The BVH channel values of a motion's poses (what :func:`save` writes).
 
-    # -- poses -------------------------------------------------------------------------
-    @property
-    def pose(self) -> Pose:
-        """Local poses of every frame, frame shape ``(F,)`` (computed once)."""
-        if self._pose is None:
-            self._pose = _channels_to_pose(self.skeleton, self.channels, self.data)
-        return self._pose
+    Parameters
+    ----------
+    motion : Motion
+    channels : sequence of tuple of str, optional
+        Per joint; default ``motion.channels``, else :func:`default_channels`.
+        Joint translations not covered by position channels must equal the
+        skeleton's bind offsets; every scale must be one.
 
-    @property
-    def clip(self) -> Clip:
-        """The take as a :class:`~animlib.clip.Clip`: one key per frame (slerp / linear)."""
-        return Clip.from_dense(self.skeleton.names, self.times, self.pose,
-                               targets=("rotation", "translation"), name=self.name)
+    Returns
+    -------
+    ndarray, shape (F, C)
+        Positions (length unit) and Euler angles (degrees, unwrapped along
+        time) in the order of the channels.
 
-    def model_matrices(self) -> np.ndarray:
-        """Forward kinematics of every frame, shape ``(F, J, 4, 4)``."""
-        return forward_kinematics(self.skeleton, self.pose)
+    Raises
+    ------
+    ValueError
+        If the poses cannot be stored in these channels (a scale, a
+        translation without a position channel, a rotation without three
+        rotation channels).
 
-    def world_positions(self, end_sites: bool = False) -> np.ndarray:
-        """Joint positions of every frame, shape ``(F, J, 3)`` (file units).
-
-        With ``end_sites`` the end-site positions follow, in the order of
-        ``sorted(self.end_sites)`` (shape ``(F, J + E, 3)``).
-        """
-        m = self.model_matrices()
-        p = m[..., :3, 3]
-        if not end_sites or not self.end_sites:
-            return p
-        keys = sorted(self.end_sites)
-        off = np.stack([self.end_sites[k] for k in keys])
-        mk = m[:, keys]
-        e = np.einsum("fjab,jb->fja", mk[..., :3, :3], off) + mk[..., :3, 3]
-        return np.concatenate([p, e], axis=1)
-
-    def skeleton_with_end_sites(self) -> Skeleton:
-        """The skeleton with each end site added as a leaf joint named ``<parent>_end``."""
-        sk = self.skeleton
-        keys = sorted(self.end_sites)
-        names = list(sk.names) + [f"{sk.names[k]}_end" for k in keys]
-        parents = list(sk.parents) + keys
-        b = sk.bind
-        E = len(keys)
-        t = np.concatenate([b.translation, np.stack([self.end_sites[k] for k in keys])]) \
-            if E else b.translation
-        bind = Pose(np.concatenate([b.scale, np.ones((E, 3))]),
-                    np.concatenate([b.rotation, quat.identity((E,))]), t)
-        return Skeleton(names, parents, bind)
-
-    def select_frames(self, index) -> "Motion":
-        """A new motion with the frames ``data[index]`` (a slice or index array)."""
-        data = self.data[index]
-        if data.ndim == 1:
-            data = data[None]
-        return Motion(self.skeleton, self.channels, data, self.frame_time,
-                      dict(self.end_sites), self.name)
-
-    @classmethod
-    def from_pose(cls, skeleton: Skeleton, pose: Pose, frame_time: float, *, channels=None,
-                  end_sites=None, name: str = "") -> "Motion":
-        """Build a motion (e.g. to :func:`save`) from local poses of shape ``(F, J)``.
-
-        Parameters
-        ----------
-        channels : sequence of tuple of str, optional
-            Per joint; default ``Xposition Yposition Zposition Zrotation Xrotation
-            Yrotation`` for the root and ``Zrotation Xrotation Yrotation`` for the
-            others. Joint translations not covered by position channels must equal
-            the skeleton's bind offsets; scale must be one.
-        """
-        if not isinstance(pose, Pose) or len(pose.shape) != 1:
-            raise ValueError("pose: expected a Pose with one frame axis (F, J)")
-        J = skeleton.n_joints
-        if channels is None:
-            rot = ("Zrotation", "Xrotation", "Yrotation")
-            channels = [tuple(_POS) + rot] + [rot] * (J - 1)
-        channels = tuple(tuple(c) for c in channels)
-        if len(channels) != J:
-            raise ValueError(f"channels: expected {J} joint entries, got {len(channels)}")
-        if not np.allclose(pose.scale, 1.0, atol=1e-9):
-            raise ValueError("pose: BVH cannot store scale; every scale must be 1")
-        offset = skeleton.bind.translation
-        cols = []
-        q = align_signs(pose.rotation, axis=0)
-        for j, chans in enumerate(channels):
-            rot_axes = "".join("xyz"[_ROT[c]] for c in chans if c in _ROT)
-            pos = pose.translation[:, j] - offset[j]
-            has_pos = [c for c in chans if c in _POS]
-            missing = [a for a in range(3) if "XYZ"[a] + "position" not in has_pos]
-            if missing and not np.allclose(pos[:, missing], 0.0, atol=1e-9):
-                raise ValueError(f"pose: joint {skeleton.names[j]!r} is translated away from its "
-                                 "offset but has no position channel for it")
-            eul = np.zeros((pose.shape[0], 3))
-            if len(rot_axes) == 3:
-                eul = quat.to_euler(q[:, j], order=rot_axes)
-                eul = _unwrap_degrees(np.degrees(eul))
-            elif rot_axes:
-                raise ValueError(f"channels: joint {skeleton.names[j]!r} needs three rotation "
-                                 "channels to store an arbitrary rotation")
-            elif not np.allclose(np.abs(q[:, j, 0]), 1.0, atol=1e-9):
-                raise ValueError(f"pose: joint {skeleton.names[j]!r} rotates but has no "
-                                 "rotation channels")
-            r = 0
-            for c in chans:
-                if c in _POS:
-                    cols.append(pos[:, _POS[c]])
-                elif c in _ROT:
-                    cols.append(eul[:, r])
-                    r += 1
-                else:
-                    raise ValueError(f"channels: unknown channel {c!r} for joint "
-                                     f"{skeleton.names[j]!r}")
-        data = np.stack(cols, axis=1) if cols else np.zeros((pose.shape[0], 0))
-        return cls(skeleton, channels, data, float(frame_time), dict(end_sites or {}), name)
+    See Also
+    --------
+    from_channels
+    """
+    if not isinstance(motion, Motion):
+        raise ValueError(f"motion: expected a Motion, got {type(motion).__name__}")
+    skeleton, pose = motion.skeleton, motion.pose
+    J = skeleton.n_joints
+    if channels is None:
+        channels = motion.channels if motion.channels is not None else default_channels(J)
+    channels = tuple(tuple(c) for c in channels)
+    if len(channels) != J:
+        raise ValueError(f"channels: expected {J} joint entries, got {len(channels)}")
+    if not np.allclose(pose.scale, 1.0, atol=1e-9):
+        raise ValueError("pose: BVH cannot store scale; every scale must be 1")
+    offset = skeleton.bind.translation
+    cols = []
+    q = quat.align_signs(pose.rotation, axis=0)
+    for j, chans in enumerate(channels):
+        rot_axes = "".join("xyz"[_ROT[c]] for c in chans if c in _ROT)
+        pos = pose.translation[:, j] - offset[j]
+        has_pos = [c for c in chans if c in _POS]
+        missing = [a for a in range(3) if "XYZ"[a] + "position" not in has_pos]
+        if missing and not np.allclose(pos[:, missing], 0.0, atol=1e-9):
+            raise ValueError(f"pose: joint {skeleton.names[j]!r} is translated away from its "
+                             "offset but has no position channel for it")
+        eul = np.zeros((pose.shape[0], 3))
+        if len(rot_axes) == 3:
+            eul = quat.to_euler(q[:, j], order=rot_axes)
+            eul = _unwrap_degrees(np.degrees(eul))
+        elif rot_axes:
+            raise ValueError(f"channels: joint {skeleton.names[j]!r} needs three rotation "
+                             "channels to store an arbitrary rotation")
+        elif not np.allclose(np.abs(q[:, j, 0]), 1.0, atol=1e-9):
+            raise ValueError(f"pose: joint {skeleton.names[j]!r} rotates but has no "
+                             "rotation channels")
+        r = 0
+        for c in chans:
+            if c in _POS:
+                cols.append(pos[:, _POS[c]])
+            elif c in _ROT:
+                cols.append(eul[:, r])
+                r += 1
+            else:
+                raise ValueError(f"channels: unknown channel {c!r} for joint "
+                                 f"{skeleton.names[j]!r}")
+    data = np.stack(cols, axis=1) if cols else np.zeros((pose.shape[0], 0))
+    return data
 
 
 def _unwrap_degrees(a: np.ndarray) -> np.ndarray:
@@ -260,12 +220,8 @@ def _channels_to_pose(skeleton: Skeleton, channels, data: np.ndarray) -> Pose:
     padded = np.concatenate([data, np.zeros((F, 1))], axis=1)  # column -1 reads 0
     pos = padded[:, pos_col]                                     # (F, J, 3)
     ang = np.radians(padded[:, rot_col])                         # (F, J, 3); missing -> 0
-    half = 0.5 * ang
-    q = np.zeros((F, J, 3, 4))
-    q[..., 0] = np.cos(half)
-    # put sin(half) at component 1 + axis of each slot
-    onehot = np.eye(3)[rot_axis]                                 # (J, 3, 3)
-    q[..., 1:] = np.sin(half)[..., None] * onehot
+    # one elementary rotation per slot, about the slot's coordinate axis
+    q = quat.from_axis_angle(np.eye(3)[rot_axis], ang)           # (F, J, 3, 4)
     rot = quat.mul(quat.mul(q[..., 0, :], q[..., 1, :]), q[..., 2, :])
     trans = skeleton.bind.translation + pos
     return Pose(np.ones((F, J, 3)), rot, trans)
@@ -395,8 +351,26 @@ def _token_counts(buf: bytes) -> tuple[np.ndarray, int]:
     return np.bincount(line_of, minlength=n_lines), n_lines
 
 
-def loads(text: str | bytes, source: str = "<string>", *, length_scale: float = 1.0) -> Motion:
-    """Parse BVH text (see :func:`load`)."""
+def loads(text: str | bytes, *, source: str = "<string>", length_scale: float = 1.0) -> Motion:
+    """Parse BVH text (see :func:`load`).
+
+    Parameters
+    ----------
+    text : str or bytes
+        The file's contents.
+    source : str, keyword-only
+        Name used in error messages (and, but for ``"<string>"``, the take's name).
+    length_scale : float, keyword-only
+        As :func:`load`.
+
+    Returns
+    -------
+    animlib.motion.Motion
+
+    See Also
+    --------
+    load, dumps
+    """
     raw = text.encode() if isinstance(text, str) else bytes(text)
     lines_end = raw.find(b"MOTION")
     # find the MOTION keyword on its own line
@@ -487,7 +461,7 @@ def loads(text: str | bytes, source: str = "<string>", *, length_scale: float = 
     except ValueError as exc:
         raise BVHError(source, None, str(exc)) from None
     name = Path(source).stem if source != "<string>" else ""
-    return Motion(sk, tuple(channels), data, frame_time, end_sites, name)
+    return from_channels(sk, channels, data, frame_time, end_sites=end_sites, name=name)
 
 
 def _parse_numbers(body: bytes, expected: int):
@@ -522,14 +496,19 @@ def load(path, *, length_scale: float = 1.0) -> Motion:
 
     Returns
     -------
-    Motion
-        With ``.skeleton``, ``.clip``, ``.frame_time``, ``.pose`` and
+    animlib.motion.Motion
+        With ``.skeleton``, ``.pose`` (frames ``(F,)``), ``.frame_time``,
+        ``.channels`` (the file's layout), ``.end_sites``, ``.clip`` and
         ``.world_positions()`` of shape ``(F, J, 3)``.
 
     Raises
     ------
     ValueError (BVHError)
         For a malformed file, with the line number.
+
+    See Also
+    --------
+    loads, save, animlib.data.cmu
     """
     p = Path(os.fspath(path))
     if not p.is_file():
@@ -537,11 +516,29 @@ def load(path, *, length_scale: float = 1.0) -> Motion:
     return loads(p.read_bytes(), source=str(p), length_scale=length_scale)
 
 
-def dumps(motion: Motion, precision: int = 6) -> str:
-    """BVH text of ``motion`` (see :func:`save`)."""
+def dumps(motion: Motion, *, precision: int = 6) -> str:
+    """BVH text of ``motion`` (see :func:`save`).
+
+    Parameters
+    ----------
+    motion : animlib.motion.Motion
+    precision : int, keyword-only
+        Decimals of the channel values.
+
+    Returns
+    -------
+    str
+        The BVH text.
+
+    See Also
+    --------
+    save, loads
+    """
     if not isinstance(motion, Motion):
         raise ValueError(f"motion: expected a Motion, got {type(motion).__name__}")
     sk = motion.skeleton
+    channels = motion.channels if motion.channels is not None else default_channels(sk.n_joints)
+    values = channel_data(motion, channels)
     fmt = f"{{:.{int(precision)}f}}"
     out = ["HIERARCHY"]
     children = [[] for _ in range(sk.n_joints)]
@@ -561,7 +558,7 @@ def dumps(motion: Motion, precision: int = 6) -> str:
         out.append(f"{ind}{{")
         off = sk.bind.translation[j]
         out.append(f"{ind}\tOFFSET " + " ".join(num(v) for v in off))
-        ch = motion.channels[j]
+        ch = channels[j]
         out.append(f"{ind}\tCHANNELS {len(ch)}" + "".join(" " + c for c in ch))
         for k in children[j]:
             write(k, depth + 1)
@@ -576,10 +573,10 @@ def dumps(motion: Motion, precision: int = 6) -> str:
     out.append("MOTION")
     out.append(f"Frames: {motion.n_frames}")
     out.append(f"Frame Time: {motion.frame_time:.7g}")
-    if motion.data.size:
-        start = np.cumsum([0] + [len(c) for c in motion.channels])
+    if values.size:
+        start = np.cumsum([0] + [len(c) for c in channels])
         cols = np.concatenate([np.arange(start[j], start[j + 1]) for j in order]).astype(int)
-        data = motion.data[:, cols]
+        data = values[:, cols]
         body = np.char.mod(f"%.{int(precision)}f", np.round(data, int(precision)) + 0.0)
         out.extend(" ".join(row) for row in body.tolist())
     else:
@@ -587,13 +584,31 @@ def dumps(motion: Motion, precision: int = 6) -> str:
     return "\n".join(out) + "\n"
 
 
-def save(motion: Motion, path, precision: int = 6) -> None:
+def save(motion: Motion, path, *, precision: int = 6) -> None:
     """Write ``motion`` as a BVH file, channel values with ``precision`` decimals.
 
-    Loading the file again gives the same skeleton, channels and end sites and the
-    data to within ``0.5 · 10**-precision``. BVH lists joints depth-first: a
+    The channel values are :func:`channel_data` (the motion's channel layout, or
+    :func:`default_channels`). Loading the file again gives the same skeleton,
+    channels and end sites, and poses equal to the file's precision (the channel
+    values to within ``0.5 · 10**-precision`` away from gimbal lock). BVH lists
+    joints depth-first: a
     skeleton stored in another topological order is written (and read back) in
     depth-first order, with the data columns permuted to match — the joint names
     identify the joints.
+
+    Parameters
+    ----------
+    motion : animlib.motion.Motion
+    path : str or path-like
+    precision : int, keyword-only
+        Decimals of the channel values.
+
+    Returns
+    -------
+    None
+
+    See Also
+    --------
+    dumps, load, channel_data
     """
-    Path(os.fspath(path)).write_text(dumps(motion, precision))
+    Path(os.fspath(path)).write_text(dumps(motion, precision=precision))

@@ -43,7 +43,14 @@ import numpy as np
 
 from animlib import quaternion as quat
 from animlib import skinning as sk
-from animlib.skeleton import Pose, Skeleton, forward_kinematics, matrix_to_sqt
+from animlib.motion import Motion
+from animlib.skeleton import (
+    Pose,
+    Skeleton,
+    _sqt_to_matrix_impl,
+    forward_kinematics,
+    matrix_to_sqt,
+)
 
 __all__ = ["GltfModel", "Channel", "load"]
 
@@ -96,19 +103,96 @@ class GltfModel:
 
         ``pose`` is a :class:`~animlib.skeleton.Pose` over the skeleton (default
         its bind pose), possibly with frame axes; returns ``(..., J, 4, 4)``.
+
+        Parameters
+        ----------
+        pose : Pose, optional
+            Frames ``(...)``; default the bind pose.
+
+        Returns
+        -------
+        ndarray, shape (..., J, 4, 4)
+
+        See Also
+        --------
+        skin, animlib.skinning.palette
         """
         pose = self.skeleton.bind if pose is None else pose
         world = forward_kinematics(self.skeleton, pose)
         return world[..., self.joints, :, :] @ self.inverse_bind
 
     def sample(self, clip: str, t) -> Pose:
-        """The skeleton pose of animation ``clip`` at times ``t`` (seconds)."""
+        """The skeleton pose of animation ``clip`` at times ``t`` (seconds).
+
+        Parameters
+        ----------
+        clip : str
+            A key of :attr:`clips`.
+        t : array_like, shape (...)
+            Seconds.
+
+        Returns
+        -------
+        Pose
+            Frame shape ``t.shape``.
+
+        See Also
+        --------
+        motion
+        """
         if clip not in self.clips:
             raise ValueError(f"clip: no animation {clip!r}; have {sorted(self.clips)}")
         return self.clips[clip].sample(t, base=self.skeleton)
 
+    def motion(self, clip: str, *, fps: float = 30.0) -> Motion:
+        """Animation ``clip`` sampled every ``1 / fps`` s as a :class:`~animlib.motion.Motion`.
+
+        Parameters
+        ----------
+        clip : str
+            The animation's name (a key of :attr:`clips`).
+        fps : float, keyword-only
+            Frame rate of the samples (the clip's end is the last frame).
+
+        Returns
+        -------
+        animlib.motion.Motion
+            Over :attr:`skeleton`, frames ``(F,)``, named after the clip.
+
+        See Also
+        --------
+        sample, animlib.mocap
+        """
+        if clip not in self.clips:
+            raise ValueError(f"clip: no animation {clip!r}; have {sorted(self.clips)}")
+        fps = float(fps)
+        if not (np.isfinite(fps) and fps > 0):
+            raise ValueError(f"fps: expected a positive frame rate, got {fps!r}")
+        c = self.clips[clip]
+        n = int(np.floor(c.duration * fps + 1e-9)) + 1
+        pose = c.sample(np.arange(n) / fps, base=self.skeleton)
+        return Motion(self.skeleton, pose, 1.0 / fps, name=clip)
+
     def skin(self, clip: str | None = None, t=0.0, method: str = "lbs") -> np.ndarray:
-        """Skinned vertex positions for animation ``clip`` at time ``t`` (default bind pose)."""
+        """Skinned vertex positions for animation ``clip`` at time ``t`` (default bind pose).
+
+        Parameters
+        ----------
+        clip : str, optional
+            Default none: the bind pose.
+        t : float or array_like
+            Seconds.
+        method : str
+            A key of :data:`animlib.skinning.METHODS`.
+
+        Returns
+        -------
+        ndarray, shape (V, 3)
+
+        See Also
+        --------
+        palette, animlib.skinning.skin
+        """
         pose = None if clip is None else self.sample(clip, t)
         return sk.skin(self.mesh, self.palette(pose), method)
 
@@ -231,13 +315,10 @@ def _accessor(g, buffers, index: int) -> np.ndarray:
 def _node_matrix(n) -> np.ndarray:
     if n.matrix is not None:
         return np.asarray(n.matrix, dtype=np.float64).reshape(4, 4).T
-    m = np.eye(4)
     s = np.asarray(n.scale if n.scale is not None else [1, 1, 1], dtype=np.float64)
     q = quat.from_xyzw(np.asarray(n.rotation if n.rotation is not None else [0, 0, 0, 1], float))
     t = np.asarray(n.translation if n.translation is not None else [0, 0, 0], dtype=np.float64)
-    m[:3, :3] = quat.to_matrix(quat.normalize(q)) * s
-    m[:3, 3] = t
-    return m
+    return _sqt_to_matrix_impl(s, quat.normalize(q), t)
 
 
 def _vertex_normals(v, f):
@@ -273,6 +354,10 @@ def load(path, *, skin: int = 0) -> GltfModel:
         When the file is missing or not glTF 2.0, has no such skin or no skinned
         triangle mesh, a buffer URI leaves the folder or names a missing file,
         or an accessor runs past its buffer.
+
+    See Also
+    --------
+    animlib.data.gltf : the shipped models.
     """
     import pygltflib
 

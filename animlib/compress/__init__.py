@@ -1,0 +1,74 @@
+"""Channel compression of animation clips (the lecture's "komprese kanálů").
+
+A game holds thousands of clips; stored raw, every joint costs 10 floats per
+sample (scale 3, rotation 4, translation 3). This package compresses a densely
+sampled clip the way runtimes such as ACL (Animation Compression Library) and
+ozz-animation do, and measures the error the way ACL does: on virtual vertices
+3 cm from each joint, through the whole hierarchy (:func:`shell_error`). The
+tolerance bounds the *largest* error over all joints and frames of the
+decompressed clip (measured, not estimated).
+
+:func:`compress` has two methods and by default runs both, keeping the smaller
+clip within the tolerance: ``method="keys"`` (keyframe reduction, for smooth
+clips) and ``method="segments"`` (every sample kept, bit rates per component
+and segment chosen through the hierarchy, lossless prediction + Rice coding;
+for noisy motion capture). :func:`report` does this for a set of clips.
+
+Where things are, in the order data flows
+-----------------------------------------
+- :mod:`~animlib.compress.metric` -- the error metric: :data:`SHELL_DISTANCE`,
+  :func:`shell_points`, :func:`shell_error`; :func:`raw_nbytes`.
+- :mod:`~animlib.compress.quantize` -- quantisation: :func:`quantize_rotations`
+  / :func:`dequantize_rotations` (smallest three), :func:`quantize_range` /
+  :func:`dequantize_range`.
+- :mod:`~animlib.compress.keys` -- keyframe reduction, the ``"keys"`` method:
+  :func:`reduce_keys`, :func:`cubic_through_keys`.
+- :mod:`~animlib.compress.segments` -- segmented ACL-style streams, the
+  ``"segments"`` method: :data:`SEGMENT_FRAMES`, :data:`SEGMENT_LEVELS`, value
+  formats and their sizes.
+- :mod:`~animlib.compress.allocator` -- the greedy bit allocation of the
+  ``"segments"`` method through the hierarchy.
+- :mod:`~animlib.compress.entropy` -- lossless coding: :func:`predict_residuals`,
+  :func:`integrate_residuals`, :func:`zigzag`, :func:`unzigzag`,
+  :func:`rice_encode`, :func:`rice_decode`.
+- :mod:`~animlib.compress.compressed` -- the result :class:`CompressedClip`
+  (what is stored, its size, its decoder: ``sample``, ``decompress``).
+- :mod:`~animlib.compress.codec` -- :func:`compress` (runs the methods, keeps the best).
+- :mod:`~animlib.compress.report` -- :func:`report`, :class:`Report`,
+  :class:`ReportRow` (a set of clips; an optional ``progress(done, total)``
+  callback such as :func:`animlib.viz.progress_bar`).
+
+Nothing here draws or imports a widget library (presentation lives in
+:mod:`animlib.viz`).
+
+References: N. Frechette, *Animation Compression Library*,
+https://github.com/nfrechette/acl (its error metric; on the CMU database at
+24 fps, v2.1.0: 21.77:1 with a 0.01 cm threshold per clip, a max error of
+0.0495 cm and a 99th percentile of 0.0089 cm); quaternion smallest-three after
+J. Blow, "Hacking Quaternions", Game Developer, 2002; R. F. Rice, "Some
+practical universal noiseless coding techniques", JPL Publication 79-22, 1979.
+"""
+from animlib.compress.codec import compress
+from animlib.compress.compressed import CompressedClip
+from animlib.compress.entropy import (integrate_residuals, predict_residuals, rice_decode,
+                                      rice_encode, unzigzag, zigzag)
+from animlib.compress.keys import cubic_through_keys, reduce_keys
+from animlib.compress.metric import SHELL_DISTANCE, raw_nbytes, shell_error, shell_points
+from animlib.compress.quantize import (dequantize_range, dequantize_rotations, quantize_range,
+                                       quantize_rotations)
+from animlib.compress.report import Report, ReportRow, report
+from animlib.compress.segments import SEGMENT_FRAMES, SEGMENT_LEVELS
+
+__all__ = [
+    # metric
+    "SHELL_DISTANCE", "raw_nbytes", "shell_points", "shell_error",
+    # quantisation
+    "quantize_rotations", "dequantize_rotations", "quantize_range", "dequantize_range",
+    # key reduction
+    "reduce_keys", "cubic_through_keys",
+    # segmented streams and entropy coding
+    "SEGMENT_FRAMES", "SEGMENT_LEVELS", "predict_residuals", "integrate_residuals", "zigzag",
+    "unzigzag", "rice_encode", "rice_decode",
+    # the compressed clip, compress, reports
+    "CompressedClip", "compress", "report", "Report", "ReportRow",
+]

@@ -5,7 +5,7 @@ Nothing is executed here: the notebooks are read as JSON.
 - no sentence about the development environment (CI, benchmarks, shared machines,
   cores, off-screen/headless rendering, GPUs, "the student copy", "while this lesson
   was written", time budgets) in any markdown cell or code comment;
-- every lesson 01–12 starts with its objectives ("After this lesson you can", 3–5
+- every lesson 01–13 starts with its objectives ("After this lesson you can", 3–5
   items), prerequisites, lecture section and estimated time, and ends with
   "Key ideas" (4–6 items), "What we used" and Previous · Index · Next links that
   point to the neighbouring lesson files;

@@ -99,7 +99,7 @@ Available checkers: :func:`available` lists them. Quaternions (lessons 01–02):
 (03–05): ``hermite_basis``, ``kb_tangents``, ``equal_arc_length``; skeletons and
 clips (06–07): ``chain_fk``, ``forward_kinematics``, ``sample_linear``; blending
 and compression (08–09): ``lerp_pose``, ``difference_pose``, ``smallest_three``;
-inverse kinematics (10): ``two_bone_2d``, ``ccd_update``; skinning (11–12):
+inverse kinematics (10–11): ``two_bone_2d``, ``ccd_update``; skinning (12–13):
 ``lbs``, ``dqs_blend``.
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Checkers for the inverse-kinematics exercises (lesson 10).
+"""Checkers for the inverse-kinematics exercises (lessons 10, 11).
 
 IK answers are judged by what they *do*, never by their angles — many angles are
 right (θ and θ + 2π; elbow up and elbow down). Each checker applies the student's

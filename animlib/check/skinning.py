@@ -1,4 +1,4 @@
-"""Checkers for the skinning exercises (lessons 11, 12).
+"""Checkers for the skinning exercises (lessons 12, 13).
 
 * ``lbs(fn)`` -- ``fn(vertices (V, 3), joints (V, K), weights (V, K), palette (J, 4, 4))
   -> (V, 3)``: linear blend skinning ``v' = Σ_k w_k M_{j_k} v`` with the palette

@@ -293,7 +293,7 @@ def clips() -> dict:
 
 
 # =========================================================================== 3. meshes
-# Skinned meshes for the skinning lessons (11, 12): closed tubes along the model's
+# Skinned meshes for the skinning lessons (12, 13): closed tubes along the model's
 # +x axis, bound to a chain of joints lying on that axis, with smooth convex weights
 # (a smoothstep across every inner joint) and at most two influences per vertex.
 # They return an :class:`animlib.skinning.SkinnedMesh` with its Skeleton.

@@ -25,7 +25,7 @@ What is where:
   ``rotation_explorer``, ``interpolation_explorer``.
 - ``skeletons`` — skeletons (06–07, 10): ``skeleton_mesh``, ``skeleton_scene``,
   ``set_skeleton_pose``, ``joint_explorer``, ``clip_player``.
-- ``skinning`` — skinned meshes (11–12): ``skinned_polydata``, ``weights_view``,
+- ``skinning`` — skinned meshes (12–13): ``skinned_polydata``, ``weights_view``,
   ``skinning_comparison``, ``skinned_player``.
 - ``blend`` — blending and compression (08–09): ``pose_explorer``, ``error_scene``
   (was ``animlib.view_blend``).

@@ -9,7 +9,7 @@ library, the lesson asserts them, this module only shows them.
   :func:`timings`.
 * **Interpolating rotations** (lesson 02) -- :func:`matrix_interpolation_error`,
   :func:`angle_vs_t`.
-* **Inverse kinematics** (lesson 10) -- :func:`ik_chain`, :func:`ik_convergence`.
+* **Inverse kinematics** (lessons 10, 11) -- :func:`ik_chain`, :func:`ik_convergence`.
 
 Conventions: matrices act on column vectors, so the columns of a rotation
 matrix are the images of the basis vectors; angles are radians in the API and
@@ -245,7 +245,7 @@ def angle_vs_t(t, angles: Mapping[str, np.ndarray], *, speed: bool = True, axes=
 
 
 # --------------------------------------------------------------------------
-# Inverse kinematics (lesson 10)
+# Inverse kinematics (lessons 10, 11)
 # --------------------------------------------------------------------------
 
 def ik_chain(positions, *, target=None, ax=None, color="#266ed2", label=None, alpha=1.0,

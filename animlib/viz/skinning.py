@@ -1,4 +1,4 @@
-"""3D views of skinned meshes (lessons 11, 12), drawn with pyvista.
+"""3D views of skinned meshes (lessons 12, 13), drawn with pyvista.
 
 * :func:`skinned_polydata` -- a ``pyvista.PolyData`` of a
   :class:`animlib.skinning.SkinnedMesh` (bind pose or skinned vertices).

@@ -6,9 +6,9 @@ Case: 100 000 vertices × 4 influences × 20 joints, a random rigid palette.
   (``M`` built once outside the timing, as libigl intends).
 - DQS: ``animlib.skinning.dqs`` against libigl's C++ ``igl.dqs``. Only the
   libigl 2.5.1 wheel has ``dqs``, and it needs numpy < 2, so it runs in a separate
-  interpreter: set ``ANIMLIB_IGL251_PYTHON`` (default ``/tmp/igl251/bin/python``;
-  make it with ``python3 -m venv /tmp/igl251 && /tmp/igl251/bin/pip install
-  libigl==2.5.1 "numpy<2"``). Our DQS is timed in the same interpreter, in
+  interpreter: ``bash dev setup`` makes it in ``.venv-igl251/`` (by hand: ``python3 -m venv
+  .venv-igl251 && .venv-igl251/bin/pip install libigl==2.5.1 "numpy<2"``), or set
+  ``ANIMLIB_IGL251_PYTHON`` to another one. Our DQS is timed in the same interpreter, in
   alternating blocks, so the ratio compares the two under the same machine load:
   once validated on every call (``dqs(vertices, joints, weights, palette)``) and
   once with the weights validated up front (``dqs(vertices, Influences, None,
@@ -123,7 +123,8 @@ def interleaved(fns, repeat=REPEAT, blocks=3):
 
 
 def bench_igl_dqs(verts, dense, q, t, joints, weights, pal):
-    py = os.environ.get("ANIMLIB_IGL251_PYTHON", "/tmp/igl251/bin/python")
+    peer = Path(__file__).resolve().parents[1] / ".venv-igl251" / "bin" / "python"
+    py = os.environ.get("ANIMLIB_IGL251_PYTHON") or str(peer)
     if not Path(py).exists():
         return None, f"not measured: no libigl 2.5.1 interpreter at {py}"
     repo = str(Path(__file__).resolve().parents[1])

@@ -3,8 +3,8 @@
 - ikpy: a 6-joint chain's forward kinematics, and our IK solutions checked by ikpy's FK;
 - bvhio: world positions of the shipped CMU take (load + FK);
 - libigl: LBS against ``lbs_matrix``, DQS against ``igl.dqs`` (the libigl build that has it:
-  the installed one, or the 2.5.1 interpreter of ``ANIMLIB_IGL251_PYTHON``, default
-  ``/tmp/igl251/bin/python``, see benchmarks/bench_skinning.py);
+  the installed one, or the 2.5.1 interpreter of ``ANIMLIB_IGL251_PYTHON``, by default
+  ``.venv-igl251/bin/python``, which ``bash dev setup`` makes; see benchmarks/bench_skinning.py);
 - splines: Catmull-Rom (uniform and centripetal) and Kochanek-Bartels curves.
 
 Each test is skipped only when its peer cannot be imported.
@@ -151,7 +151,8 @@ def _igl_dqs(verts, dense, q_xyzw, t, tmp_path):
         igl = None
     if igl is not None and hasattr(igl, "dqs"):
         return igl.dqs(verts, dense, q_xyzw, t)
-    py = os.environ.get("ANIMLIB_IGL251_PYTHON", "/tmp/igl251/bin/python")
+    peer = Path(__file__).resolve().parents[1] / ".venv-igl251" / "bin" / "python"
+    py = os.environ.get("ANIMLIB_IGL251_PYTHON") or str(peer)
     if not Path(py).exists():
         pytest.skip("igl.dqs cannot be imported: the installed libigl has no dqs and there is "
                     f"no libigl 2.5.1 interpreter at {py} (see benchmarks/bench_skinning.py)")

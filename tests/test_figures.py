@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from animlib._atomic import write_bytes
 from animlib.viz._png import encode_png
 
 REPO = Path(__file__).resolve().parents[1]
@@ -92,7 +93,7 @@ def compare_with_baseline(name: str, img: np.ndarray) -> None:
     base = BASELINE / f"{name}.png"
     if refreshing():
         BASELINE.mkdir(parents=True, exist_ok=True)
-        base.write_bytes(encode_png(img))
+        write_bytes(base, encode_png(img))   # atomic: a failed refresh keeps the old one
         pytest.fail(f"{name}: baseline refreshed ({base.relative_to(REPO)}), nothing compared; "
                     "look at it, then re-run without --refresh-baselines to compare")
     ARTIFACTS.mkdir(parents=True, exist_ok=True)

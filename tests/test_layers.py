@@ -23,7 +23,7 @@ MAX_LINES = 650
 
 #: layer of a module, by the first component of its path under animlib/ (module or package name)
 LAYERS = {
-    "maths": ("_validate", "testing", "rotation", "quaternion*", "dualquat", "curves*"),
+    "maths": ("_validate", "_atomic", "testing", "rotation", "quaternion*", "dualquat", "curves*"),
     "pipeline": ("skeleton", "clip", "motion", "blend*", "ik*", "skinning*", "rig"),
     "around": ("compress*", "dynamics", "mocap", "io*", "data*"),
     "presentation": ("viz*", "check*", "lessons*"),

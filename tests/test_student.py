@@ -182,7 +182,7 @@ def test_write_student_copies_and_errors(tmp_path):
     assert "NotImplementedError" in copy.cells[2].source
     assert (tmp_path / "out" / "student" / "notes.txt").read_text() == "not a notebook"
 
-    with pytest.raises(ValueError, match="dest_dir: .* lessons folder itself"):
+    with pytest.raises(ValueError, match="dest_dir: .* is the source folder"):
         write_student_copies(src, src)
     with pytest.raises(ValueError, match="src_dir: .* is not a folder"):
         write_student_copies(tmp_path / "missing", tmp_path / "x")

@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from animlib import quaternion as quat
+from animlib._atomic import write_text
 from animlib._validate import as_float_array
 from animlib.motion import Motion
 from animlib.skeleton import Pose, Skeleton
@@ -516,6 +517,14 @@ def load(path, *, length_scale: float = 1.0) -> Motion:
     return loads(p.read_bytes(), source=str(p), length_scale=length_scale)
 
 
+def _check_writable_name(name, j: int) -> None:
+    """BVH separates tokens by white space and blocks by braces: such names cannot be written."""
+    if not isinstance(name, str) or not name or any(c.isspace() or c in "{}" for c in name) \
+            or not name.isprintable():
+        raise ValueError(f"skeleton.names[{j}] = {name!r}: a BVH joint name must be one word "
+                         "without spaces, tabs or braces (rename the joint, e.g. with '_')")
+
+
 def dumps(motion: Motion, *, precision: int = 6) -> str:
     """BVH text of ``motion`` (see :func:`save`).
 
@@ -549,27 +558,31 @@ def dumps(motion: Motion, *, precision: int = 6) -> str:
         s = fmt.format(v)
         return "0" if float(s) == 0 else s.rstrip("0").rstrip(".") if "." in s else s
 
+    for j, name in enumerate(sk.names):
+        _check_writable_name(name, j)
     order = []  # the file lists joints depth-first
-
-    def write(j, depth):  # recursion over the tree depth only
-        order.append(j)
+    # An explicit stack, not recursion: chains of any depth (load reads 10 000 joints and more).
+    stack = [(0, 0, False)]
+    while stack:
+        j, depth, closing = stack.pop()
         ind = "\t" * depth
+        if closing:
+            if j in motion.end_sites:
+                out.append(f"{ind}\tEnd Site")
+                out.append(f"{ind}\t{{")
+                out.append(f"{ind}\t\tOFFSET " + " ".join(num(v) for v in motion.end_sites[j]))
+                out.append(f"{ind}\t}}")
+            out.append(f"{ind}}}")
+            continue
+        order.append(j)
         out.append(f"{ind}{'ROOT' if j == 0 else 'JOINT'} {sk.names[j]}")
         out.append(f"{ind}{{")
         off = sk.bind.translation[j]
         out.append(f"{ind}\tOFFSET " + " ".join(num(v) for v in off))
         ch = channels[j]
         out.append(f"{ind}\tCHANNELS {len(ch)}" + "".join(" " + c for c in ch))
-        for k in children[j]:
-            write(k, depth + 1)
-        if j in motion.end_sites:
-            out.append(f"{ind}\tEnd Site")
-            out.append(f"{ind}\t{{")
-            out.append(f"{ind}\t\tOFFSET " + " ".join(num(v) for v in motion.end_sites[j]))
-            out.append(f"{ind}\t}}")
-        out.append(f"{ind}}}")
-
-    write(0, 0)
+        stack.append((j, depth, True))
+        stack.extend((k, depth + 1, False) for k in reversed(children[j]))
     out.append("MOTION")
     out.append(f"Frames: {motion.n_frames}")
     out.append(f"Frame Time: {motion.frame_time:.7g}")
@@ -590,7 +603,10 @@ def save(motion: Motion, path, *, precision: int = 6) -> None:
     The channel values are :func:`channel_data` (the motion's channel layout, or
     :func:`default_channels`). Loading the file again gives the same skeleton,
     channels and end sites, and poses equal to the file's precision (the channel
-    values to within ``0.5 · 10**-precision`` away from gimbal lock). BVH lists
+    values to within ``0.5 · 10**-precision`` away from gimbal lock). The file is replaced
+    atomically (a temporary file in the same folder, flushed, then renamed over it): if
+    writing fails part-way, an existing file is left as it was. Joint names must be one
+    word without spaces or braces (a ``ValueError`` names the joint otherwise). BVH lists
     joints depth-first: a
     skeleton stored in another topological order is written (and read back) in
     depth-first order, with the data columns permuted to match — the joint names
@@ -611,4 +627,4 @@ def save(motion: Motion, path, *, precision: int = 6) -> None:
     --------
     dumps, load, channel_data
     """
-    Path(os.fspath(path)).write_text(dumps(motion, precision=precision))
+    write_text(path, dumps(motion, precision=precision))

@@ -43,6 +43,8 @@ from html.parser import HTMLParser
 from pathlib import Path
 from urllib.parse import unquote, urlsplit
 
+from animlib._atomic import check_destination, check_target, write_bytes, write_text
+
 __all__ = ["build_site", "check_links", "find_lessons", "page_name", "kernel_env",
            "staticise_widgets", "LessonFailed", "SiteReport", "main"]
 
@@ -359,8 +361,10 @@ def build_site(src, dst, *, execute=True, timeout: int = 600, kernel_name: str =
     Raises
     ------
     ValueError
-        ``src`` is not a folder or holds no notebook, or ``execute`` names a
-        notebook that is not in ``src``.
+        ``src`` is not a folder or holds no notebook; ``execute`` names a
+        notebook that is not in ``src``; ``dst`` is ``src`` or inside it; a page
+        or file about to be written is a link (nothing is written through a link,
+        and no file of ``src`` is overwritten). Each page is replaced atomically.
     LessonFailed
         A lesson raised, a cell ran longer than ``timeout`` or the kernel died;
         the message names the notebook, the cell and the error.
@@ -384,6 +388,7 @@ def build_site(src, dst, *, execute=True, timeout: int = 600, kernel_name: str =
         unknown = sorted(run - set(names))
         if unknown:
             raise ValueError(f"execute: {unknown[0]!r} is not a notebook in {str(src)!r}")
+    check_destination(src, dst, what="dst")   # never the lessons folder or inside it
     dst.mkdir(parents=True, exist_ok=True)
     report = SiteReport(site=dst.resolve())
     report.pages = {n: page_name(n) for n in names}
@@ -424,7 +429,7 @@ def build_site(src, dst, *, execute=True, timeout: int = 600, kernel_name: str =
             body, _ = exporter.from_notebook_node(nb, resources={"metadata": {"name": title}})
             body, files = _rewrite_links(body, report.pages)
             used_files |= files
-            (dst / report.pages[path.name]).write_text(body, encoding="utf-8")
+            write_text(check_target(dst / report.pages[path.name], dst, src), body)
             if log:
                 log(f"wrote {report.pages[path.name]}")
         if INDEX_STEM not in [p.stem for p in notebooks]:
@@ -432,15 +437,15 @@ def build_site(src, dst, *, execute=True, timeout: int = 600, kernel_name: str =
             idx = nbformat.v4.new_notebook(cells=[nbformat.v4.new_markdown_cell("# Lessons"),
                                                   _lesson_list_cell(titles)])
             body, _ = exporter.from_notebook_node(idx, resources={"metadata": {"name": "Lessons"}})
-            (dst / "index.html").write_text(_rewrite_links(body, report.pages)[0],
-                                            encoding="utf-8")
+            write_text(check_target(dst / "index.html", dst, src),
+                       _rewrite_links(body, report.pages)[0])
         # local files the pages use: copy them from inside src only
         for rel in sorted(used_files):
             source = (src / rel).resolve()
             if source.is_file() and source.is_relative_to(src) and source.suffix != ".ipynb":
                 target = dst / source.relative_to(src)
                 target.parent.mkdir(parents=True, exist_ok=True)
-                shutil.copy2(source, target)
+                write_bytes(check_target(target, dst, src), source.read_bytes())
                 report.copied.append(str(source.relative_to(src)))
     finally:
         shutil.rmtree(wasm_dir, ignore_errors=True)

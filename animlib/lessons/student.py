@@ -27,18 +27,23 @@ from __future__ import annotations
 import argparse
 import copy
 import re
-import shutil
 import sys
 from pathlib import Path
 
 import nbformat
 
+from animlib._atomic import check_destination, check_target, write_bytes, write_text
+
 __all__ = ["strip_source", "strip_notebook", "write_student_copies", "main", "STUB"]
 
-BEGIN = re.compile(r"^(?P<indent>[ \t]*)#+\s*BEGIN SOLUTION\s*$")
-END = re.compile(r"^(?P<indent>[ \t]*)#+\s*END SOLUTION\s*$")
+# Any white space (tabs, non-breaking spaces, …) between the words counts: a marker typed or
+# pasted with another space is still a marker, never a solution left in a student copy.
+BEGIN = re.compile(r"^(?P<indent>[ \t]*)#+\s*BEGIN\s+SOLUTION\s*$")
+END = re.compile(r"^(?P<indent>[ \t]*)#+\s*END\s+SOLUTION\s*$")
 # anything that looks like a marker but is not exactly one: refused, so no solution leaks
-NEAR = re.compile(r"^\s*#.*\b(BEGIN|END)[ _-]*SOLUTION", re.IGNORECASE)
+NEAR = re.compile(r"^\s*#.*\b(BEGIN|END)[\s_-]*SOLUTION", re.IGNORECASE)
+# a cell that runs a checker: the lesson has an exercise, so it must have a solution block
+CHECK_CALL = re.compile(r"^\s*check\.expect\(\s*check\.\w+\(", re.MULTILINE)
 #: The lines that replace a solution (before indentation).
 STUB = ("# YOUR CODE HERE", 'raise NotImplementedError("write your solution here")')
 
@@ -143,6 +148,10 @@ def strip_notebook(nb, name: str = "notebook") -> tuple[object, int]:
         cell.execution_count = None
         total += n
     nb.metadata.pop("widgets", None)
+    if total == 0 and any(c.cell_type == "code" and CHECK_CALL.search(c.source) for c in nb.cells):
+        raise ValueError(f"{name}: the lesson runs checkers (check.expect(check.…)) but no "
+                         "solution block was found to replace: mark each solution with "
+                         "'# BEGIN SOLUTION' / '# END SOLUTION' so it does not reach the students")
     return nb, total
 
 
@@ -167,17 +176,18 @@ def write_student_copies(src_dir, dest_dir) -> list[tuple[Path, int]]:
     Raises
     ------
     ValueError
-        If ``src_dir`` is not a folder, ``dest_dir`` is the same folder or a
-        student workspace (:mod:`animlib.lessons.workspace`), or a notebook
-        has unmatched markers (named with cell and line). Nothing is written
-        unless every notebook converts.
+        If ``src_dir`` is not a folder; ``dest_dir`` is the same folder, inside
+        it, or a student workspace (:mod:`animlib.lessons.workspace`); a file
+        about to be written is a link (out of ``dest_dir`` or onto a lesson) or a
+        hard link of a file in ``src_dir``; a notebook has unmatched markers
+        (named with cell and line) or runs checkers without any solution block.
+        Nothing is written unless every notebook converts and every target is
+        safe. Each file is replaced atomically (temporary file, then rename).
     """
     src, dest = Path(src_dir), Path(dest_dir)
     if not src.is_dir():
         raise ValueError(f"src_dir: {src} is not a folder")
-    if dest.exists() and dest.resolve() == src.resolve():
-        raise ValueError(f"dest_dir: {dest} is the lessons folder itself; the teacher copies "
-                         "would be overwritten")
+    check_destination(src, dest, what="dest_dir")   # not the lessons folder, not inside it
     if (dest / ".animlib-workspace.json").exists():
         raise ValueError(f"dest_dir: {dest} is a student workspace: its notebooks are the "
                          "student's work; refresh it with animlib.lessons.workspace instead")
@@ -192,12 +202,16 @@ def write_student_copies(src_dir, dest_dir) -> list[tuple[Path, int]]:
     others = [p for p in sorted(src.iterdir())
               if p.is_file() and p.suffix != ".ipynb" and not p.name.startswith(".")]
     dest.mkdir(parents=True, exist_ok=True)
+    # every target checked before anything is written: no link out of dest, no teacher file
+    targets = [dest / p.name for p in others] + [dest / fname for fname, _, _ in copies]
+    for t in targets:
+        check_target(t, dest, src)
     for p in others:
-        shutil.copy2(p, dest / p.name)
+        write_bytes(dest / p.name, p.read_bytes())
     written = []
     for fname, student, n in copies:
         out = dest / fname
-        nbformat.write(student, out, version=4)
+        write_text(out, nbformat.writes(student, version=4))
         written.append((out, n))
     return written
 

@@ -42,10 +42,11 @@ import hashlib
 import json
 import os
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from animlib._atomic import write_bytes
 
 __all__ = ["MANIFEST", "Change", "Report", "prepare", "fresh_copy", "main"]
 
@@ -137,38 +138,11 @@ def _sha(b: bytes) -> str:
 
 
 def _atomic_write(target: Path, data: bytes) -> None:
-    """Write ``data`` to ``target`` atomically; never through a symlink.
-
-    A temporary file is created (exclusively) in the same folder, written, flushed
-    and fsync'ed, then renamed over ``target``: a rename replaces a symlink itself,
-    never the file it points to, and the callers refuse symlinked targets anyway.
-    """
+    """Write ``data`` to ``target`` atomically (:func:`animlib._atomic.write_bytes`); never
+    through a symlink (the callers refuse symlinked targets, and so does this)."""
     if target.is_symlink():
         raise ValueError(f"{target}: is a symbolic link; not written")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        os.fchmod(fd, 0o666 & ~_umask())        # an ordinary file, not mkstemp's 0600
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    try:  # make the rename itself durable
-        dfd = os.open(target.parent, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(dfd)
-    except OSError:
-        pass
-    finally:
-        os.close(dfd)
+    write_bytes(target, data, mode=0o666 & ~_umask())
 
 
 def _umask() -> int:

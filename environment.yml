@@ -26,6 +26,7 @@ dependencies:
   - nbformat>=5.9
   - nbconvert>=7
   - nbclient>=0.8
+  - sympy>=1.12
   # dev
   - pytest>=8
   - hypothesis>=6.90

@@ -312,3 +312,68 @@ def test_moving_a_slider_changes_the_figure(lab, browser, lesson):
     still = [(label, f) for label, f in results if f <= CHANGED_FRACTION]
     assert not still, (f"{lesson.name}: moving these sliders did not change their output "
                        f"(changed fraction of pixels): {still}; see {ARTIFACTS}")
+
+
+# --------------------------------------------------------------------------- skinning views turn
+
+SKINNING_DEMO = [
+    "from animlib import viz\nfrom animlib.lessons import models\nprint('backend:', viz.backend())",
+    "candy = models.candy_cylinder(2, rings=21, segments=16)\n"
+    "view = viz.skinning_comparison(candy, lambda a: models.twist_palette(candy, a),\n"
+    "                               methods=('lbs', 'dqs'), value=150.0,\n"
+    "                               texture=models.angle_stripes(candy, 8))\n"
+    "print('skinning view:', view.backend)\nview",
+]
+
+
+def test_skinning_view_turns_with_the_mouse(tmp_path):
+    """In a person's JupyterLab a skinning view of lessons 12–13 is trame: a drag turns it."""
+    import os
+
+    require_browser()
+    pytest.importorskip("trame_vtk")
+    from playwright.sync_api import sync_playwright
+
+    root = tmp_path / "nb"
+    root.mkdir()
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(c) for c in SKINNING_DEMO])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    nbformat.write(nb, root / "skinning_demo.ipynb")
+    # the environment of a person's JupyterLab: none of the flags that force pictures
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYVISTA_OFF_SCREEN", "CI", "ANIMLIB_HEADLESS", "ANIMLIB_VIEW_BACKEND",
+                        "PYVISTA_JUPYTER_BACKEND", "MPLBACKEND")}
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    with jupyterlab(root, tmp_path, env) as (base, token), sync_playwright() as p:
+        context = chromium(p, tmp_path / "profile")
+        try:
+            page = context.new_page()
+            _run_all(page, "skinning_demo.ipynb", base, token, timeout=150)
+            page.screenshot(path=str(ARTIFACTS / "skinning-trame-after-run-all.png"))
+            texts = " ".join(page.locator(".jp-OutputArea-output").all_inner_texts())
+            assert "skinning view: trame" in texts, texts[:2000]
+            assert not _errors(page), _errors(page)
+            frame = page.locator(".jp-OutputArea-output iframe").first
+            frame.wait_for(timeout=30_000)
+            frame.scroll_into_view_if_needed()
+            page.wait_for_timeout(4000)                      # the first image streamed
+            before = frame.screenshot()
+            box = frame.bounding_box()
+            cx, cy = box["x"] + box["width"] * 0.3, box["y"] + box["height"] * 0.6
+            page.mouse.move(cx, cy)
+            page.mouse.down()
+            for k in range(1, 11):
+                page.mouse.move(cx + 10 * k, cy - 4 * k)
+                page.wait_for_timeout(40)
+            page.mouse.up()
+            page.wait_for_timeout(2500)
+            after = frame.screenshot()
+            (ARTIFACTS / "skinning-trame-before.png").write_bytes(before)
+            (ARTIFACTS / "skinning-trame-after.png").write_bytes(after)
+        finally:
+            context.close()
+    a, b = _image(before), _image(after)
+    assert a.std() > 5, "the skinning view is blank"
+    assert _changed_fraction(a, b) > 0.02, "dragging the mouse did not turn the skinning view"
+    assert "ERR|" not in (tmp_path / "jupyterlab.log").read_text()   # no VTK errors

@@ -33,7 +33,7 @@ FORBIDDEN = [
     (r"\bbenchmarks?\b", "benchmark"),
     (r"\bbench_\w+", "a benchmark script"),
     (r"\bshared\b", "shared"),
-    (r"\bcores?\b", "cores"),
+    (r"\bcores\b", "cores"),          # plural only: "core" is an exercise grade
     (r"\b\d+-core\b", "cores"),
     (r"\boff-?screen\b", "off-screen"),
     (r"\bheadless\b", "headless"),
@@ -206,3 +206,23 @@ def test_no_lesson_reads_outside_the_package():
             if cell["cell_type"] == "code" and re.search(r"shared|ANIMLIB_GLTF|Path\.cwd\(\)", s):
                 bad.append(f"{path.name} cell {i}")
     assert not bad, bad
+
+
+def test_index_times_match_the_lessons_and_add_up():
+    """The index's per-lesson times are the lessons' own, and its stated total is their sum."""
+    text = "\n".join(_markdown(NUMBERED[0]))
+    total = 0
+    for num, path in NUMBERED.items():
+        if num == 0:
+            continue
+        row = next(line for line in text.splitlines()
+                   if f"]({path.name})" in line and line.startswith("|"))
+        minutes = int(re.search(r"\| (\d+) min \|\s*$", row).group(1))
+        top = next(s for s in _markdown(path)[:3] if "Estimated time:" in s)
+        own = int(re.search(r"Estimated time:\*\*\s*about (\d+) minutes", top).group(1))
+        assert minutes == own, f"{path.name}: {own} min in the lesson, {minutes} min in the index"
+        total += minutes
+    m = re.search(r"about (\d+) hours?\s+(\d+) minutes in all", text)
+    assert m, "the index states no total time"
+    assert int(m.group(1)) * 60 + int(m.group(2)) == total, \
+        f"the index says {m.group(0)!r}, the lessons add up to {total // 60} h {total % 60} min"

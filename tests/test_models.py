@@ -85,3 +85,25 @@ def test_clips_differ_where_they_should(all_clips):
     assert vl[0] > 0 > vr[0]
     assert all_clips["run"].sample_meta("root_velocity", 0.0)[2] > \
         all_clips["walk"].sample_meta("root_velocity", 0.0)[2] > 0
+
+
+def test_fast_run_left_and_right():
+    # the lecture's "Rychlý běh doprava/doleva": faster than the strafes, a shorter cycle,
+    # mirror images of each other, registered among the locomotion clips
+    all_clips = models.clips()
+    assert {"run_left", "run_right"} <= set(models.LOCOMOTION)
+    rl, rr = all_clips["run_left"], all_clips["run_right"]
+    vl, vr = rl.sample_meta("root_velocity", 0.0), rr.sample_meta("root_velocity", 0.0)
+    sl = all_clips["strafe_left"].sample_meta("root_velocity", 0.0)
+    assert vl[0] > sl[0] > 0 > vr[0] and np.isclose(vl[0], -vr[0])
+    assert rl.duration < all_clips["strafe_left"].duration
+    sk = models.humanoid()
+    ph = np.linspace(0, 1, 9)
+    pl = forward_kinematics(sk, rl.sample_phase(ph, sk))[..., :3, 3]
+    pr = forward_kinematics(sk, rr.sample_phase(ph, sk))[..., :3, 3]
+    la, ra = sk.index("l_ankle"), sk.index("r_ankle")
+    # a wider stance than the strafe, the left foot out to +x for run_left, right to -x
+    ps = forward_kinematics(sk, all_clips["strafe_left"].sample_phase(ph, sk))[..., :3, 3]
+    width = lambda p: np.ptp(p[:, la, 0] - p[:, ra, 0])   # noqa: E731
+    assert width(pl) > width(ps)
+    assert pl[:, la, 0].max() > pr[:, la, 0].max()

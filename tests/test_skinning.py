@@ -409,6 +409,31 @@ def test_views_render_and_slider_changes_the_picture():
     assert img.ndim == 3 and img.std() > 5
 
 
+def test_skinning_views_choose_the_backend_and_paint_stripes(monkeypatch):
+    from animlib.lessons import models
+    from animlib import viz
+
+    mesh = models.candy_cylinder(2, rings=21, segments=16)
+    stripes = models.angle_stripes(mesh, 8)
+    assert stripes.shape == (len(mesh.faces),) and set(np.unique(stripes)) == {0.0, 1.0}
+    with pytest.raises(ValueError, match="stripes: an even integer"):
+        models.angle_stripes(mesh, 3)
+    fn = lambda a: models.twist_palette(mesh, a)                       # noqa: E731
+    sv = viz.skinning_comparison(mesh, fn, methods=("dqs",), texture=stripes, value=0.0)
+    assert sv.backend == "static"                                     # the tests' environment
+    plain = viz.skinning_comparison(mesh, fn, methods=("dqs",), value=0.0)
+    assert np.abs(sv.image.astype(int) - plain.image).mean() > 1.0     # the stripes show
+    # the flip past 180° is invisible in the radius and visible in the stripes
+    a, b = sv.set(angle=179.0), sv.set(angle=181.0)
+    assert np.abs(a.astype(int) - b).mean() > 0.5
+    with pytest.raises(ValueError, match="texture: expected shape"):
+        viz.skinning_comparison(mesh, fn, texture=stripes[:-1])
+    # in a live JupyterLab (trame) the scene is a notebook plotter, ready for the mouse
+    live = viz.skinning_comparison(mesh, fn, methods=("lbs", "dqs"), jupyter_backend="trame")
+    assert live.backend == "trame" and live.plotter.notebook
+    assert live.set(angle=90.0).std() > 5                              # still a picture too
+
+
 # ---------------------------------------------------------------- Influences
 
 

@@ -205,3 +205,38 @@ def test_not_attempted():
         raise NotImplementedError("write your solution here")
     for c in (check.composed_angle, check.lerp_half, check.quat_pow):
         assert c(stub).status == "not attempted"
+
+
+def test_enough_wrong_and_right_answers():
+    for wrong, right in ((COMPOSED_WRONG, test_composed_angle_accepts),
+                         (LERP_WRONG, test_lerp_half_accepts), (POW_WRONG, test_quat_pow_accepts)):
+        n_right = len(right.pytestmark[0].args[1])
+        assert len(wrong) >= 5 and n_right >= 2
+
+
+# -- lesson 02, exercise 3: the SLERP typed from the formula has two bugs, check.slerp names both --
+
+def _slerp_from_the_formula(p, q, t):
+    omega = np.arccos(np.dot(p, q))
+    return (np.sin((1 - t) * omega) * p + np.sin(t * omega) * q) / np.sin(omega)
+
+
+def _slerp_only_short(p, q, t):
+    return _slerp_from_the_formula(p, -q if np.dot(p, q) < 0 else q, t)
+
+
+def _slerp_only_guarded(p, q, t):
+    omega = np.arccos(np.clip(np.dot(p, q), -1.0, 1.0))
+    if omega < 1e-9:
+        return (1 - t) * p + t * q
+    return (np.sin((1 - t) * omega) * p + np.sin(t * omega) * q) / np.sin(omega)
+
+
+def test_lesson02_broken_slerp_fails_under_both_names():
+    r = check.slerp(_slerp_from_the_formula)
+    assert r.status in ("failed", "error")
+    failed = _failed(r)
+    assert _sub(r, "shortest path") in failed and _sub(r, "equal") in failed, str(r)
+    assert _sub(r, "equal") in _failed(check.slerp(_slerp_only_short))
+    r = check.slerp(_slerp_only_guarded)
+    assert r.status == "failed" and _failed(r) == {_sub(r, "shortest path")}, str(r)

@@ -90,16 +90,28 @@ Checker names are global: a name already taken by another topic module is a
 ~2 s including the picture; pictures are only built when displayed.
 
 Each call of the student's function is limited to ``time_limit`` seconds
-(``checker(..., time_limit=)``, default 5 s; main thread on Unix), so an
-endless loop is reported as an error instead of hanging the lesson.
+(``checker(..., time_limit=)``, default 5 s), so an endless loop is reported as
+an error instead of hanging the lesson, whatever the student's code catches
+(``except:`` included). In the main thread on Unix a ``SIGALRM`` timer stops it
+(an outer ``signal.alarm`` and its handler are put back as they were); in any
+other thread a watchdog does. Anything the student's code raises (``SystemExit``
+from ``sys.exit()`` too) becomes an error card naming the student's line; only
+``KeyboardInterrupt`` goes through. While a check runs, the library's functions
+are its own: ``animlib.quaternion.mul = my_mul`` does not change the reference
+(see ``animlib/check/_guard.py``).
 
 Available checkers: :func:`available` lists them. Quaternions (lessons 01–02):
 ``mul``, ``conj``, ``from_axis_angle``, ``rotate``, ``to_matrix``, ``from_matrix``,
-``slerp``, ``nlerp``; rotation matrices: ``matrix_2d``, ``matrix_3d``; curves
-(03–05): ``hermite_basis``, ``kb_tangents``, ``equal_arc_length``; skeletons and
+``slerp``, ``nlerp``, ``composed_angle``, ``lerp_half``, ``quat_pow``; rotation
+matrices: ``matrix_2d``, ``matrix_3d``; curves (03–05): ``hermite_basis``,
+``hermite_midpoint``, ``hermite_on_interval``, ``cr_tangents``, ``kb_tangents``,
+``kb_nonuniform``, ``ease_in_out_speed``, ``equal_arc_length``, ``arc_length_newton``
+(the five new ones and ``cr_tangents`` in ``curve_exercises``); skeletons and
 clips (06–07): ``chain_fk``, ``forward_kinematics``, ``sample_linear``; blending
-and compression (08–09): ``lerp_pose``, ``difference_pose``, ``smallest_three``;
-inverse kinematics (10–11): ``two_bone_2d``, ``ccd_update``; skinning (12–13):
+and compression (08–09): ``lerp_pose``, ``difference_pose``, ``quantize_channel``,
+``smallest_three``, ``fewest_bits``;
+inverse kinematics (10–11): ``elbow_angle``, ``two_bone_2d``,
+``pole_elbow``, ``ccd_update``, ``dls_step``, ``ccd_chain``; skinning (12–13):
 ``lbs``, ``dqs_blend``.
 """
 from __future__ import annotations
@@ -180,3 +192,17 @@ def __getattr__(name: str):
 
 def __dir__():
     return sorted(set(globals()) | set(available()))
+
+
+def _bind_references() -> None:
+    """Import every topic module now, with the library's own functions in place, so that a
+    student who assigns ``animlib.quaternion.mul = my_mul`` later cannot become the reference
+    (each check also puts the library's functions back while it runs: ``_guard.pristine``)."""
+    from . import _guard
+
+    with _guard.pristine():
+        _load_topics()
+        _guard.refresh()
+
+
+_bind_references()

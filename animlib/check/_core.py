@@ -9,20 +9,15 @@ from __future__ import annotations
 
 import functools
 import math
-import os
-import signal
-import threading
-import traceback
 import warnings
 import zlib
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from ..viz._png import encode_png
-from . import _card
+from . import _card, _guard
 
 __all__ = [
     "Case",
@@ -46,32 +41,6 @@ registry: dict[str, Callable] = {}
 
 #: Seconds one call of the student's function may take before it counts as an endless loop.
 TIME_LIMIT = 5.0
-
-
-class _TimeUp(BaseException):
-    """Raised by the alarm inside a student's call (a BaseException, so that the student's
-    own ``except Exception`` cannot swallow it)."""
-
-
-@contextmanager
-def _time_limit(seconds: float):
-    """Interrupt the block after ``seconds`` (main thread on Unix; elsewhere no limit)."""
-    usable = (seconds and hasattr(signal, "setitimer")
-              and threading.current_thread() is threading.main_thread())
-    if not usable:
-        yield
-        return
-
-    def on_alarm(signum, frame):
-        raise _TimeUp()
-
-    old = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 @dataclass(eq=False)
@@ -353,28 +322,7 @@ def _copy_arg(a):
     return a
 
 
-def _exc_text(exc: BaseException) -> str:
-    msg = str(exc)
-    return f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
-
-
-_LIBRARY_DIRS = tuple({os.path.dirname(os.__file__), os.path.dirname(np.__file__),
-                       os.path.dirname(os.path.dirname(np.__file__))})
-
-
-def _student_frame(exc: BaseException) -> str:
-    """``' (line N in fn)'``: where in the student's code the exception came from.
-
-    The innermost frame that is neither the checker nor numpy/the standard
-    library (an error raised inside ``np.cross`` is reported at the student's
-    line that called it).
-    """
-    tb = [fr for fr in traceback.extract_tb(exc.__traceback__)
-          if "animlib/check/" not in fr.filename.replace("\\", "/")]
-    for fr in reversed(tb):
-        if not fr.filename.startswith(_LIBRARY_DIRS):
-            return f" (line {fr.lineno} in {fr.name})"
-    return f" (line {tb[-1].lineno} in {tb[-1].name})" if tb else ""
+_exc_text = _guard.exc_text
 
 
 def _as_output(out, want_shape: tuple, rows=None) -> tuple[np.ndarray | None, str, str]:
@@ -386,7 +334,9 @@ def _as_output(out, want_shape: tuple, rows=None) -> tuple[np.ndarray | None, st
         if np.iscomplexobj(raw):
             raise TypeError("complex")
         a = raw.astype(np.float64)
-    except Exception:  # str, generator, complex, ragged list, a broken __array__ ...
+    except (KeyboardInterrupt, _guard.TimeUp, _guard.OuterAlarm):
+        raise
+    except BaseException:  # str, generator, complex, ragged list, a broken __array__ ...
         kind = type(out).__name__
         return None, f"returned a {kind} that is not an array of real numbers", "shape"
     if a.shape != tuple(want_shape):
@@ -421,36 +371,52 @@ def _run_subtest(st: SubTest, fn: Callable, reference: Callable, rng: np.random.
         want = st.shape(case) if callable(st.shape) else (st.shape or ref.shape)
         student_case = Case(tuple(_copy_arg(a) for a in case.args), case.label,
                             {k: _copy_arg(v) for k, v in case.kwargs.items()}, case.data)
-        try:
-            with np.errstate(all="ignore"), warnings.catch_warnings(), _time_limit(time_limit):
-                warnings.simplefilter("ignore")
-                raw = call(fn, student_case)
-        except _TimeUp:
+        rows = case.data.get("rows")
+
+        def student(sc=student_case, want=want, rows=rows):
+            return _as_output(call(fn, sc), want, rows)
+
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            how, value = _guard.call_limited(student, (), {}, time_limit)
+        _guard.repair()  # whatever the call replaced in the library is put back
+        if how == "timeout":
             records.append(Record(st.name, case, ref, None, math.inf, False,
                                   f"did not return within {time_limit:g} s (an endless loop?)",
                                   "exception"))
             return records, None, True
-        except NotImplementedError:
-            records.append(Record(st.name, case, ref, None, math.inf, False,
-                                  "raised NotImplementedError", "not attempted"))
+        if how == "raised":
+            exc = value
+            if isinstance(exc, NotImplementedError):
+                records.append(Record(st.name, case, ref, None, math.inf, False,
+                                      "raised NotImplementedError", "not attempted"))
+            elif isinstance(exc, OutputProblem):
+                records.append(Record(st.name, case, ref, None, math.inf, False,
+                                      _exc_text(exc).partition(": ")[2]
+                                      or "returned an unusable value", "shape"))
+            else:
+                records.append(Record(st.name, case, ref, None, math.inf, False,
+                                      f"raised {_exc_text(exc)}{_guard.student_frame(exc)}",
+                                      "exception"))
             continue
-        except OutputProblem as exc:
-            records.append(Record(st.name, case, ref, None, math.inf, False, str(exc), "shape"))
-            continue
-        except Exception as exc:
-            records.append(Record(st.name, case, ref, None, math.inf, False,
-                                  f"raised {_exc_text(exc)}{_student_frame(exc)}", "exception"))
-            continue
-        out, problem, kind = _as_output(raw, want, case.data.get("rows"))
-        if out is None:
-            records.append(Record(st.name, case, ref, None, math.inf, False, problem, kind))
+        out, problem, kind = value
+        if out is None or kind == "nan":  # unusable: the student's answer, not a checker bug
+            records.append(Record(st.name, case, ref, out, math.inf, False, problem, kind))
             continue
         try:
             with np.errstate(all="ignore"):
                 err = float(np.max(st.metric(out, ref, case)))
         except Exception as exc:
-            return records, (f"the metric of {st.name!r} failed on {case.label}: "
-                             f"{_exc_text(exc)} (a bug in animlib, please report it)"), False
+            try:  # the metric refuses the student's output but judges the reference: the
+                with np.errstate(all="ignore"):  # output is wrong, not the checker
+                    float(np.max(st.metric(ref.copy(), ref, case)))
+            except Exception:
+                return records, (f"the metric of {st.name!r} failed on {case.label}: "
+                                 f"{_exc_text(exc)} (a bug in animlib, please report it)"), False
+            records.append(Record(st.name, case, ref, out, math.inf, False,
+                                  f"returned a value that cannot be judged ({_exc_text(exc)})",
+                                  "shape"))
+            continue
         if not math.isfinite(err):
             err = math.inf
         ok = not problem and err <= st.tol
@@ -481,11 +447,26 @@ def run(name: str, fn: Callable, reference: Callable, subtests: Sequence[SubTest
 
     ``seed`` defaults to a stable hash of ``name``, so the cases are the same
     on every run and every machine. A call of ``fn`` that takes longer than
-    ``time_limit`` seconds is stopped (in the main thread on Unix) and reported
-    as an error, so an endless loop cannot hang a lesson.
+    ``time_limit`` seconds is stopped and reported as an error, so an endless
+    loop cannot hang a lesson (:func:`animlib.check._guard.call_limited`); the
+    library's own functions are in place while it runs (``_guard.pristine``).
     """
     if not callable(fn):
         return CheckResult(name, "error", [], f"expected a function, got {type(fn).__name__}")
+    try:
+        with _guard.pristine():  # the library's own functions, whatever the student replaced
+            if _guard.replaced:
+                return CheckResult(name, "error", [], (
+                    "the library was changed before animlib.check was imported: "
+                    + ", ".join(_guard.replaced) + " (restart the kernel, import animlib.check "
+                    "first, and do not assign to the library's functions)"))
+            return _run(name, fn, reference, subtests, picture, seed, time_limit)
+    except _guard.OuterAlarm:  # a grader's alarm fell due: its handler decides what follows
+        _guard.deliver_outer_alarm()
+        return CheckResult(name, "error", [], "stopped by an outer alarm (signal.alarm)")
+
+
+def _run(name, fn, reference, subtests, picture, seed, time_limit) -> CheckResult:
     if seed is None:
         seed = zlib.crc32(name.encode())
     rng = np.random.default_rng(seed)

@@ -1,4 +1,4 @@
-"""Checkers for the blending and compression exercises (lessons 08, 09).
+"""Checkers for the blending exercises (lesson 08; compression: :mod:`.compress`).
 
 * ``lerp_pose(fn)`` -- ``fn(a, b, t) -> Pose``: the SQT blend of two local poses
   ``a, b`` (:class:`animlib.skeleton.Pose` of ``J`` joints, no frame axis) at a
@@ -8,12 +8,12 @@
   (difference) pose in local space: rotation ``r⁻¹ · q``, translation
   ``t − t_r``, scale ``s / s_r``. Compared with :func:`animlib.blend.difference`.
 
-* ``smallest_three(fn)`` -- ``fn(q, bits) -> (4,)``: quantise a unit quaternion
-  ``q (4,)`` as *smallest three* with ``bits`` bits per kept component and
-  dequantise it again. Judged by the rotation angle to the original ``q`` against
-  the bound of the bit rate (``4 · √2 / (2^bits − 1)``) and by the unit norm.
+* ``gradient_band(fn)`` -- ``fn(points, p) -> (N,)``: gradient-band weights of a 2D
+  blend space with samples ``points (N, 2)`` at ``p (2,)``, compared with
+  :func:`animlib.blend.gradient_band_weights` (at the samples, between, outside the hull).
 
-The output of the first two may be a ``Pose`` or a tuple ``(scale, rotation, translation)``.
+The output of ``lerp_pose`` and ``difference_pose`` may be a ``Pose`` or a tuple
+``(scale, rotation, translation)``.
 The metric per joint is the largest of: the rotation angle (q ≡ −q, radians),
 the distance of translations and of scales, and ``| |q| − 1 |``.
 """
@@ -30,7 +30,7 @@ from . import pictures
 from ._core import Case, OutputProblem, SubTest, checker
 from .metrics import angle_error
 
-__all__ = ["lerp_pose", "difference_pose", "smallest_three"]
+__all__ = ["lerp_pose", "difference_pose", "gradient_band"]
 
 TOL = 1e-9
 _SK = None
@@ -121,7 +121,14 @@ def _lerp_antipodal(rng):
     near = quat.mul(a[:, 3:7], quat.from_axis_angle(np.tile([0, 1.0, 0], (5, 1)),
                                                     np.full(5, 0.6)))
     b[:, 3:7] = -near           # the same rotations as `near`, on the other hemisphere
-    return [Case((a, b, 0.5), "b's quaternions stored as −q (the other hemisphere)")]
+    # ±170° about one axis per joint: every w > 0 but dot < 0, so "make w ≥ 0" is not enough
+    axes = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [1.0, 1.0, 0], [1.0, -2.0, 2.0]])
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    c, d = a.copy(), a.copy()
+    c[:, 3:7] = quat.from_axis_angle(axes, np.full(5, np.radians(170.0)))
+    d[:, 3:7] = quat.from_axis_angle(axes, np.full(5, np.radians(-170.0)))
+    return [Case((a, b, 0.5), "b's quaternions stored as −q (the other hemisphere)"),
+            Case((c, d, 0.3), "±170° about one axis: every w > 0, yet dot(q_a, q_b) < 0")]
 
 
 @checker(
@@ -219,72 +226,61 @@ def _joint_xy(rec):
     return res[0], res[1]
 
 
-# -- smallest_three (lesson 09) -------------------------------------------------------------
+# -- gradient_band (lesson 08, stretch) -----------------------------------------------------
 
-def _s3_bound(bits):
-    """Angle bound of a smallest-three round trip: each stored component off by half a step."""
-    step = np.sqrt(2.0) / ((1 << int(bits)) - 1)
-    return 4.0 * step
+def _max_abs_weights(out, ref, case=None):
+    return np.abs(np.asarray(out, float) - np.asarray(ref, float))
 
 
-def reference_smallest_three(q, bits):
-    """Quantise and dequantise one quaternion (:mod:`animlib.compress`)."""
-    from animlib import compress
-
-    return compress.dequantize_rotations(*compress.quantize_rotations(q, int(bits)), int(bits))
+_max_abs_weights.unit = ""
 
 
-def _s3_metric(out, ref, case):
-    """Rotation angle to the *original* quaternion, in units of the bound for the bits (≤ 1
-    passes), plus the norm error (a result must be a unit quaternion)."""
-    q, bits = case.args
-    out = np.asarray(out, float)
-    n = np.linalg.norm(out)
-    ang = angle_error(out / (n if n > 0 else 1.0), np.asarray(q, float))
-    return max(float(ang) / _s3_bound(bits), abs(n - 1) * 1e6)
+def reference_gradient_band(points, p):
+    """Gradient-band weights of the samples ``points (N, 2)`` at ``p (2,)``."""
+    return _blend.gradient_band_weights(np.asarray(points, float), np.asarray(p, float))
 
 
-_s3_metric.unit = "× bound"
+_PAD = np.array([[0.0, 1.3], [0.0, 3.5], [1.0, 0.0], [-1.0, 0.0]])
 
 
-def _s3_random(rng):
-    return [Case((q, b), f"random rotation, {b} bits") for q, b in
-            zip(quat.random(shape=6, rng=rng), (16, 16, 12, 12, 10, 20), strict=True)]
+def _band_samples(rng):
+    return [Case((_PAD, p.copy()), f"at sample {k}: weight 1 there, 0 elsewhere")
+            for k, p in enumerate(_PAD)]
 
 
-def _s3_largest(rng):
-    out = []
-    for k in range(4):                  # each component the largest in turn, negative too
-        q = rng.normal(scale=0.2, size=4)
-        q[k] = -1.0 if k % 2 else 1.0
-        out.append(Case((q / np.linalg.norm(q), 12), f"component {'wxyz'[k]} the largest "
-                         f"({'negative' if k % 2 else 'positive'})"))
-    return out
+def _band_inside(rng):
+    ps = [np.array([0.3, 0.9]), np.array([-0.5, 2.0]), np.array([0.1, 2.8])]
+    return [Case((_PAD, p), f"between the samples at ({p[0]:g}, {p[1]:g})") for p in ps]
 
 
-def _s3_small_w(rng):
-    # w near 0: dropping w always (and rebuilding it from the norm) loses precision here
-    q = np.array([0.002, 0.6, -0.55, 0.58])
-    return [Case((q / np.linalg.norm(q), 8), "w ≈ 0 (a 180° rotation), 8 bits"),
-            Case((np.array([0.0, 0.0, 0.0, 1.0]), 10), "exactly 180° about z, 10 bits")]
+def _band_outside(rng):
+    ps = [np.array([2.5, -1.0]), np.array([0.0, 6.0]), np.array([-3.0, 4.0])]
+    return [Case((_PAD, p), f"outside the samples' hull at ({p[0]:g}, {p[1]:g})") for p in ps]
+
+
+def _band_uneven(rng):
+    pts = np.array([[0.0, 0.0], [3.0, 0.0], [0.0, 0.5], [2.0, 2.0], [-1.0, 1.5]])
+    return [Case((pts, p), f"uneven pad, p = ({p[0]:.2f}, {p[1]:.2f})")
+            for p in rng.uniform([-1, 0], [3, 2], (3, 2))]
 
 
 @checker(
-    reference=reference_smallest_three,
+    reference=reference_gradient_band,
     subtests=[
-        SubTest("random rotations within the quantisation bound", _s3_random, _s3_metric, 1.0,
-                "Scale each kept component from [−1/√2, 1/√2] to an integer in 0 … 2^bits − 1 "
-                "(round), then back; rebuild the dropped one as sqrt(1 − a² − b² − c²)."),
-        SubTest("drop the component of largest magnitude (any sign)", _s3_largest, _s3_metric,
-                1.0, "np.argmax(np.abs(q)); if that component is negative use −q (the same "
-                "rotation), so the rebuilt component is positive."),
-        SubTest("rotations near 180° (w ≈ 0)", _s3_small_w, _s3_metric, 1.0,
-                "Do not always drop w: when w is small, sqrt(1 − x² − y² − z²) amplifies the "
-                "quantisation error. Drop the largest component instead."),
+        SubTest("one-hot at a sample's own point", _band_samples, _max_abs_weights, 1e-9,
+                "At p = p_i the projection onto every p_j − p_i is 0, so h_i = 1; every other "
+                "h_j has the term for j → i equal to 1 − 1 = 0."),
+        SubTest("between samples: h_i = min over j ≠ i, then normalised", _band_inside,
+                _max_abs_weights, 1e-9, "h_i = max(0, min_j (1 − (p − p_i)·(p_j − p_i) / "
+                "|p_j − p_i|²)), then w_i = h_i / Σ h_k: the weights must sum to 1."),
+        SubTest("outside the hull: clamp h_i at 0", _band_outside, _max_abs_weights, 1e-9,
+                "Far from a sample the term goes negative: max(0, …) keeps the weights convex."),
+        SubTest("an uneven pad (the squared distance in the denominator)", _band_uneven,
+                _max_abs_weights, 1e-9, "Divide by |p_j − p_i|² (the projection's "
+                "normalisation), not by |p_j − p_i|."),
     ],
-    picture=pictures.series(lambda rec: (np.arange(4), np.asarray(rec.case.args[0], float),
-                                         np.asarray(rec.out, float)),
-                            xlabel="component (w, x, y, z)", ylabel="value"),
+    picture=pictures.series(lambda r: (np.arange(len(r.ref)), r.ref, r.out),
+                            xlabel="sample", ylabel="weight"),
 )
-def smallest_three(fn):
-    """Check ``fn(q (4,), bits) -> (4,)``: a smallest-three quantise + dequantise round trip."""
+def gradient_band(fn):
+    """Check ``fn(points (N, 2), p (2,)) -> (N,)``: gradient-band weights of a 2D blend space."""

@@ -46,6 +46,8 @@ def ccd_reference(pivot, axis, effector, target, angle, lower, upper):
 def _effector_after(case, new_angle):
     pivot, axis, effector, target, angle, lower, upper = case.args
     axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    if not np.isfinite(new_angle):          # a NaN answer: nowhere (drawn as missing)
+        return np.full(3, np.nan)
     return pivot + from_axis_angle(axis, new_angle - angle) @ (effector - pivot)
 
 

@@ -386,7 +386,9 @@ def _equal(rng):
     near = quat.mul(p[1], _qa(X, np.degrees(1e-9)))
     return [_interp_case(p[0], p[0], 0.3, "p = q"), _interp_case(p[1], p[1], 0.5, "p = q"),
             _interp_case(p[1], near, 0.7, "1e-9 rad apart"),
-            _interp_case(quat.identity(), quat.identity(), 0.5, "p = q")]
+            _interp_case(quat.identity(), quat.identity(), 0.5, "p = q"),
+            # a fallback to nlerp below a generous threshold (0.1 rad, ...) is off here
+            _interp_case(p[0], quat.mul(p[0], _qa((1, 2, 3), 4.0)), 0.25, "4° apart")]
 
 
 def _shortest(rng):
@@ -395,7 +397,17 @@ def _shortest(rng):
     cases.append(_grid_case(_qa(Z, 10), -_qa(Z, 350), [0.0, 0.5, 1.0], "p·q < 0"))
     r = quat.random(rng=rng)
     cases.append(_grid_case(r, -r, [0.0, 0.5, 1.0], "antipodal q = −p"))
+    cases.append(_w_positive_case([0.0, 0.5, 1.0]))
     return cases
+
+
+def _w_positive_case(ts):
+    """170° and −170° about one axis: both have w > 0 but p·q < 0, so a "make w ≥ 0"
+    shortcut goes the long way (340°) instead of the short one (20°) through 180°."""
+    ax = np.array([1.0, -2.0, 2.0]) / 3.0
+    return _grid_case(quat.from_axis_angle(ax, np.radians(170.0)),
+                      quat.from_axis_angle(ax, np.radians(-170.0)), ts,
+                      "±170°: both w > 0, p·q < 0")
 
 
 def _general(rng):
@@ -460,8 +472,9 @@ _interp_picture = pictures.series(
                 "slerp(p, q, 0) = p and slerp(p, q, 1) = q: the weights are "
                 "sin((1 − t)θ)/sin θ and sin(tθ)/sin θ."),
         SubTest("equal and nearly equal quaternions", _equal, metrics.rotation_angle, TOL,
-                "When p ≈ q, θ ≈ 0 and sin θ ≈ 0: 0/0 gives NaN. Below a small θ, fall back "
-                "to (normalised) linear interpolation."),
+                "When p ≈ q, θ ≈ 0 and sin θ ≈ 0: 0/0 gives NaN. Below a tiny θ (say 1e-6), "
+                "fall back to (normalised) linear interpolation; a larger threshold already "
+                "changes the answer a few degrees apart."),
         SubTest("shortest path (p·q < 0)", _shortest, _grid_rotation_angle, TOL,
                 call=_grid_call,
                 hint="q and −q are the same rotation; if p·q < 0, use −q so the arc is the "
@@ -501,6 +514,7 @@ def _nlerp_shortest(rng):
     cases = [_grid_case(a, -b, [0.0, 0.3, 0.5, 1.0], "p·q < 0") for a, b in zip(p, q, strict=True)]
     r = quat.random(rng=rng)
     cases.append(_grid_case(r, -r, [0.0, 0.5, 1.0], "antipodal q = −p"))
+    cases.append(_w_positive_case([0.0, 0.3, 0.5, 1.0]))
     return cases
 
 

@@ -5,7 +5,8 @@ Sections
 1. Skeletons — :func:`humanoid` (21 joints, Y up, metres, facing +Z, T-pose
    bind) and :func:`arm` (a shoulder–elbow–wrist–hand chain along +X).
 2. Clips — cyclic procedural clips on the humanoid: :func:`walk`, :func:`run`,
-   :func:`strafe_left`, :func:`strafe_right`, :func:`aim_up`,
+   :func:`strafe_left`, :func:`strafe_right`, :func:`run_left`, :func:`run_right` (the
+   lecture's fast run left / right), :func:`aim_up`,
    :func:`aim_straight`, :func:`aim_down`, :func:`wave` (all in :func:`clips`).
 3. Meshes — skinned tubes for the skinning lessons: :func:`candy_cylinder` (the
    candy-wrapper subject, 2 or more bones) and :func:`arm_mesh` (shoulder, elbow,
@@ -32,8 +33,8 @@ from animlib.skeleton import Pose, Skeleton, forward_kinematics
 
 __all__ = [
     "humanoid", "arm", "HUMANOID_JOINTS",
-    "walk", "run", "strafe_left", "strafe_right", "aim_up", "aim_straight", "aim_down", "wave",
-    "clips", "CLIP_NAMES", "LOCOMOTION",
+    "walk", "run", "strafe_left", "strafe_right", "run_left", "run_right", "aim_up",
+    "aim_straight", "aim_down", "wave", "clips", "CLIP_NAMES", "LOCOMOTION",
 ]
 
 # =========================================================================== 1. skeletons
@@ -107,9 +108,9 @@ def arm(lengths=(0.3, 0.25, 0.08), names=("shoulder", "elbow", "wrist", "hand"))
 
 # =========================================================================== 2. clips
 
-CLIP_NAMES = ("walk", "run", "strafe_left", "strafe_right", "aim_up", "aim_straight",
-              "aim_down", "wave")
-LOCOMOTION = ("walk", "run", "strafe_left", "strafe_right")
+CLIP_NAMES = ("walk", "run", "strafe_left", "strafe_right", "run_left", "run_right", "aim_up",
+              "aim_straight", "aim_down", "wave")
+LOCOMOTION = ("walk", "run", "strafe_left", "strafe_right", "run_left", "run_right")
 _KEYS = 33  # keys per cycle (the last repeats the first)
 _X, _Y, _Z = np.eye(3)
 
@@ -234,6 +235,16 @@ def strafe_right(duration: float = 1.1) -> Clip:
                  name="strafe_right")
 
 
+def run_left(duration: float = 0.7) -> Clip:
+    """The lecture's fast run to the left (+X, 3 m/s): wide, quick side steps, phase aligned."""
+    return _gait(duration, 0.45, 1.5, 0.1, 0.3, 0.9, 0.03, 3.0, sideways=1, name="run_left")
+
+
+def run_right(duration: float = 0.7) -> Clip:
+    """The lecture's fast run to the right (−X, 3 m/s), the mirror of :func:`run_left`."""
+    return _gait(duration, 0.45, 1.5, 0.1, 0.3, 0.9, 0.03, 3.0, sideways=-1, name="run_right")
+
+
 def _aim(pitch: float, name: str, duration: float = 2.0) -> Clip:
     """Both arms held forward along +Z at ``pitch`` (positive up), breathing slightly."""
     sk = humanoid()
@@ -303,7 +314,7 @@ from animlib import skinning as sk  # noqa: E402
 from animlib.curves.easing import _smoothstep_impl as _smoothstep  # noqa: E402
 
 __all__ += ["candy_cylinder", "arm_mesh", "tube", "chain_palette", "twist_palette",
-            "bend_palette", "ring_radius"]
+            "bend_palette", "ring_radius", "angle_stripes"]
 
 
 def tube(profile_x, profile_r, joint_x, *, segments: int = 32, blend_width: float = 0.5,
@@ -510,3 +521,24 @@ def ring_radius(mesh: sk.SkinnedMesh, vertices, ring: int) -> np.ndarray:
     v = np.asarray(vertices)[..., ring * s:(ring + 1) * s, :]
     c = v.mean(axis=-2, keepdims=True)
     return np.linalg.norm(v - c, axis=-1).mean(axis=-1)
+
+
+def angle_stripes(mesh: sk.SkinnedMesh, stripes: int = 8) -> np.ndarray:
+    """Per-triangle stripes by the angle around the tube's x axis (a texture that shows twist).
+
+    Triangle ``f`` gets ``0`` or ``1`` by which of ``stripes`` equal sectors of the angle
+    ``atan2(z, y)`` of its bind-pose centre it lies in, alternating, so a tube painted
+    with it carries ``stripes`` straight stripes along its length; a twist winds them
+    into helices, and a flip of the twist shows as stripes that turn back.
+
+    Returns
+    -------
+    ndarray, shape (F,)
+        Cell scalars for ``mesh.faces``.
+    """
+    if int(stripes) != stripes or stripes < 2 or stripes % 2:
+        raise ValueError(f"stripes: an even integer >= 2, got {stripes!r}")
+    c = np.asarray(mesh.vertices, dtype=np.float64)[mesh.faces].mean(axis=1)
+    phi = np.mod(np.arctan2(c[:, 2], c[:, 1]), 2 * np.pi)
+    sector = np.floor(phi / (2 * np.pi) * stripes).astype(int) % int(stripes)
+    return (sector % 2).astype(np.float64)

@@ -13,7 +13,7 @@ from typing import Callable
 import numpy as np
 
 from .colors import SKIN_COLORS
-from .scene import make_plotter, pv
+from .scene import _interactive, make_plotter, pv
 from .sliders import SliderView
 
 __all__ = ["skinned_polydata", "weights_view", "skinning_comparison", "skinned_player"]
@@ -89,7 +89,8 @@ def skinning_comparison(mesh, palette_fn, *, methods=("lbs", "dqs", "spherical",
                         value: float = 0.0, limits=(0.0, 360.0), description: str = "twist °",
                         measure: Callable | None = None,
                         window_size: tuple[int, int] | None = None, view: str = "iso",
-                        anti_aliasing: bool = True) -> SliderView:
+                        anti_aliasing: bool = True, texture=None,
+                        jupyter_backend: str | None = None) -> SliderView:
     """The same mesh skinned by several methods side by side, driven by one slider.
 
     Parameters
@@ -109,11 +110,18 @@ def skinning_comparison(mesh, palette_fn, *, methods=("lbs", "dqs", "spherical",
     anti_aliasing : bool
         Keep pyvista's multisampling (default). Off, a software-rendered
         update of a 20 000-vertex mesh is about three times faster.
+    texture : array_like, shape (F,) or (V,), optional
+        Scalars painted on the mesh instead of one colour per method (per
+        triangle or per vertex, e.g. :func:`animlib.lessons.models.angle_stripes`,
+        which makes a twist visible); drawn dark/light.
+    jupyter_backend : {"static", "trame"}, optional
+        Default :func:`animlib.viz.backend`: the interactive trame view (turn it
+        with the mouse) in a live JupyterLab, a picture headless.
 
     Returns
     -------
     SliderView
-        Slider ``angle`` (always a static picture); ``view.state["polys"]`` maps
+        Slider ``angle``; ``view.state["polys"]`` maps
         each method to its PolyData and ``view.state["vertices"]`` to its last
         skinned vertices.
     """
@@ -127,7 +135,16 @@ def skinning_comparison(mesh, palette_fn, *, methods=("lbs", "dqs", "spherical",
     n = len(methods)
     if window_size is None:
         window_size = (min(230 * n, 920), 260)
-    p = pv.Plotter(off_screen=True, window_size=list(window_size), shape=(1, n), border=False)
+    if texture is not None:
+        texture = np.asarray(texture, dtype=np.float64)
+        if texture.shape not in ((len(mesh.faces),), (len(mesh.vertices),)):
+            raise ValueError(f"texture: expected shape ({len(mesh.faces)},) or "
+                             f"({len(mesh.vertices)},), got {texture.shape}")
+    if _interactive(jupyter_backend):
+        p = pv.Plotter(notebook=True, window_size=list(window_size), shape=(1, n), border=False)
+    else:
+        p = pv.Plotter(off_screen=True, window_size=list(window_size), shape=(1, n),
+                       border=False)
     if not anti_aliasing:
         p.ren_win.SetMultiSamples(0)
     p.set_background("white")
@@ -135,8 +152,17 @@ def skinning_comparison(mesh, palette_fn, *, methods=("lbs", "dqs", "spherical",
     for i, m in enumerate(methods):
         p.subplot(0, i)
         polys[m] = skinned_polydata(mesh)
-        p.add_mesh(polys[m], color=SKIN_COLORS.get(m, "tan"), smooth_shading=True,
-                   specular=0.3)
+        if texture is None:
+            p.add_mesh(polys[m], color=SKIN_COLORS.get(m, "tan"), smooth_shading=True,
+                       specular=0.3)
+        else:
+            if len(texture) == len(mesh.faces):
+                polys[m].cell_data["texture"] = texture
+            else:
+                polys[m].point_data["texture"] = texture
+            p.add_mesh(polys[m], scalars="texture",
+                       cmap=["#f4efe6", SKIN_COLORS.get(m, "tan")], clim=[0.0, 1.0],
+                       show_scalar_bar=False, smooth_shading=True, specular=0.3)
         p.add_text(m, font_size=9, color="black")
     # frame the camera on every pose the slider can reach (a few samples of its range)
     probe = np.concatenate([skin(mesh, palette_fn(np.radians(a)), methods[0])
@@ -166,12 +192,13 @@ def skinning_comparison(mesh, palette_fn, *, methods=("lbs", "dqs", "spherical",
                 texts.append(f"{m}: {measure(m, v)}")
         return " &nbsp;·&nbsp; ".join(texts) if texts else None
 
-    return SliderView(p, update, {"angle": slider}, jupyter_backend="static",
+    return SliderView(p, update, {"angle": slider}, jupyter_backend=jupyter_backend,
                       state={"polys": polys, "vertices": last})
 
 
 def skinned_player(model, clip: str, *, method: str = "lbs", fps: float = 15.0,
-                   window_size: tuple[int, int] = (420, 340)) -> SliderView:
+                   window_size: tuple[int, int] = (420, 340),
+                   jupyter_backend: str | None = None) -> SliderView:
     """A glTF character (:func:`animlib.io.gltf.load`) playing one of its clips.
 
     The clip is sampled at ``fps``, every frame's palette computed at once and
@@ -188,11 +215,13 @@ def skinned_player(model, clip: str, *, method: str = "lbs", fps: float = 15.0,
     fps : float
         Frames per second of the slider and the play button.
     window_size : (int, int)
+    jupyter_backend : {"static", "trame"}, optional
+        Default :func:`animlib.viz.backend` (trame in a live JupyterLab).
 
     Returns
     -------
     SliderView
-        Always a static picture; ``view.times`` are the frame times,
+        ``view.times`` are the frame times,
         ``view.state["palettes"]`` the palette of every frame (F, J, 4, 4) and
         ``view.state["poly"]`` the drawn PolyData.
     """
@@ -203,7 +232,7 @@ def skinned_player(model, clip: str, *, method: str = "lbs", fps: float = 15.0,
     times = model.clips[clip].times(fps)
     pals = model.palette(model.sample(clip, times))                 # (F, J, 4, 4)
     frames_v = [skin(model.mesh, pals[0], method)]
-    p = make_plotter(window_size, interactive=False)
+    p = make_plotter(window_size, interactive=_interactive(jupyter_backend))
     poly = skinned_polydata(model.mesh, frames_v[0])
     p.add_mesh(poly, color="#d9895b", smooth_shading=False, show_edges=True,
                edge_color="#7a4a2a", line_width=0.3)
@@ -217,6 +246,6 @@ def skinned_player(model, clip: str, *, method: str = "lbs", fps: float = 15.0,
         poly.points = skin(model.mesh, pals[frame], method)
         return f"{clip}: t = {times[frame]:.2f} s (frame {frame + 1} of {len(times)}), {method}"
 
-    return SliderView(p, update, {"frame": slider}, jupyter_backend="static", play="frame",
+    return SliderView(p, update, {"frame": slider}, jupyter_backend=jupyter_backend, play="frame",
                       interval=int(1000 / fps), times=times,
                       state={"palettes": pals, "poly": poly})

@@ -260,8 +260,13 @@ class Clip:
     -----
     Clips start at time 0. The *normalised time* (phase) of a time ``t`` is
     ``t / duration``; clips made for blending align their events (foot contacts)
-    at equal phase.
+    at equal phase. :meth:`times` refuses more than :attr:`MAX_SAMPLES` samples (10⁷:
+    an hour at 2 kHz), :meth:`to_dense` more than that many frames × joints, instead
+    of exhausting memory.
     """
+
+    #: Most samples :meth:`times` returns (a clear error instead of gigabytes).
+    MAX_SAMPLES = 10_000_000
 
     def __init__(self, joint_names, channels=(), meta=None, *, duration=None,
                  loop: bool = False, name: str = ""):
@@ -431,7 +436,8 @@ class Clip:
         Parameters
         ----------
         fps : float
-            Positive frame rate.
+            Positive frame rate; at most :attr:`MAX_SAMPLES` samples
+            (``duration · fps + 1``), more is a ``ValueError``.
 
         Returns
         -------
@@ -445,7 +451,12 @@ class Clip:
         fps = float(fps)
         if not np.isfinite(fps) or fps <= 0:
             raise ValueError(f"fps: expected a positive frame rate, got {fps!r}")
-        n = int(np.floor(self.duration * fps + 1e-9))
+        n = np.floor(self.duration * fps + 1e-9)
+        if not n < self.MAX_SAMPLES:
+            raise ValueError(f"fps: {fps!r} frames per second over {self.duration!r} s is "
+                             f"{n + 1:.4g} samples, more than Clip.MAX_SAMPLES = "
+                             f"{self.MAX_SAMPLES} (lower the frame rate)")
+        n = int(n)
         t = np.arange(n + 1) / fps
         if self.loop and n > 0 and np.isclose(t[-1], self.duration):
             t = t[:-1]
@@ -457,6 +468,7 @@ class Clip:
         Parameters
         ----------
         fps : float
+            As :meth:`times`; frames × joints is at most :attr:`MAX_SAMPLES`.
         base : Pose or Skeleton, optional
             As :meth:`sample`.
 
@@ -470,6 +482,10 @@ class Clip:
         from_dense : the inverse (one key per frame).
         """
         t = self.times(fps)
+        if len(t) * max(len(self.joint_names), 1) > self.MAX_SAMPLES:
+            raise ValueError(f"fps: {len(t)} frames × {len(self.joint_names)} joints is more "
+                             f"than Clip.MAX_SAMPLES = {self.MAX_SAMPLES} joint samples "
+                             "(lower the frame rate)")
         return t, self.sample(t, base)
 
     @classmethod

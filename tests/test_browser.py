@@ -326,13 +326,12 @@ SKINNING_DEMO = [
 ]
 
 
-def test_skinning_view_turns_with_the_mouse(tmp_path):
+def test_skinning_view_turns_with_the_mouse(tmp_path, browser):
     """In a person's JupyterLab a skinning view of lessons 12–13 is trame: a drag turns it."""
     import os
 
     require_browser()
     pytest.importorskip("trame_vtk")
-    from playwright.sync_api import sync_playwright
 
     root = tmp_path / "nb"
     root.mkdir()
@@ -345,10 +344,10 @@ def test_skinning_view_turns_with_the_mouse(tmp_path):
            if k not in ("PYVISTA_OFF_SCREEN", "CI", "ANIMLIB_HEADLESS", "ANIMLIB_VIEW_BACKEND",
                         "PYVISTA_JUPYTER_BACKEND", "MPLBACKEND")}
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    with jupyterlab(root, tmp_path, env) as (base, token), sync_playwright() as p:
-        context = chromium(p, tmp_path / "profile")
+    # the module's browser (one Playwright per thread), on a JupyterLab of its own
+    with jupyterlab(root, tmp_path, env) as (base, token):
+        page = browser.new_page()
         try:
-            page = context.new_page()
             _run_all(page, "skinning_demo.ipynb", base, token, timeout=150)
             page.screenshot(path=str(ARTIFACTS / "skinning-trame-after-run-all.png"))
             texts = " ".join(page.locator(".jp-OutputArea-output").all_inner_texts())
@@ -372,7 +371,7 @@ def test_skinning_view_turns_with_the_mouse(tmp_path):
             (ARTIFACTS / "skinning-trame-before.png").write_bytes(before)
             (ARTIFACTS / "skinning-trame-after.png").write_bytes(after)
         finally:
-            context.close()
+            page.close()
     a, b = _image(before), _image(after)
     assert a.std() > 5, "the skinning view is blank"
     assert _changed_fraction(a, b) > 0.02, "dragging the mouse did not turn the skinning view"

@@ -104,6 +104,18 @@ def dequantize_rotations(index, codes, bits: int) -> np.ndarray:
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 
+#: Bits per component :func:`quantize_range` supports (its codes are uint32).
+_BITS_RANGE = (1, 32)
+
+
+def _range_bits(bits) -> int:
+    ok = isinstance(bits, (int, np.integer)) and not isinstance(bits, bool)
+    if not ok or not _BITS_RANGE[0] <= int(bits) <= _BITS_RANGE[1]:
+        raise ValueError(f"bits: expected an integer in {_BITS_RANGE[0]}..{_BITS_RANGE[1]} "
+                         f"(codes are uint32), got {bits!r}")
+    return int(bits)
+
+
 def quantize_range(x, bits: int, *, lo=None, extent=None):
     """Range-reduced fixed-point quantisation along axis ``-2`` (samples).
 
@@ -115,7 +127,7 @@ def quantize_range(x, bits: int, *, lo=None, extent=None):
         ``N`` samples of ``D`` components (e.g. translations in the skeleton's
         length unit).
     bits : int
-        Bits per component.
+        Bits per component, 1..32 (others are a ``ValueError``).
     lo, extent : array_like, shape (..., D), optional
         The range; default the minimum and range over the samples (a zero
         extent is stored as 1).
@@ -131,6 +143,7 @@ def quantize_range(x, bits: int, *, lo=None, extent=None):
     --------
     dequantize_range, quantize_rotations
     """
+    bits = _range_bits(bits)
     x = as_float_array(x, "x")
     if lo is None:
         lo = x.min(axis=-2)
@@ -138,7 +151,7 @@ def quantize_range(x, bits: int, *, lo=None, extent=None):
         extent = x.max(axis=-2) - lo
     lo = np.asarray(lo, np.float32)
     extent = np.where(np.asarray(extent) > 0, extent, 1.0).astype(np.float32)
-    n = (1 << int(bits)) - 1
+    n = (1 << bits) - 1
     u = (x - lo[..., None, :]) / extent[..., None, :]
     return np.round(np.clip(u, 0, 1) * n).astype(np.uint32), lo, extent
 
@@ -163,7 +176,7 @@ def dequantize_range(codes, bits: int, lo, extent) -> np.ndarray:
     --------
     quantize_range
     """
-    n = (1 << int(bits)) - 1
+    n = (1 << _range_bits(bits)) - 1
     return (np.asarray(lo, float)[..., None, :]
             + np.asarray(codes, float) / n * np.asarray(extent, float)[..., None, :])
 

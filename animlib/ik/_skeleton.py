@@ -176,7 +176,43 @@ def _batch(chain, target, theta, name="target"):
         th = np.broadcast_to(th, lead + (chain.n_dofs,)).copy()
     t = np.broadcast_to(t, lead + (3,))
     th = np.clip(th, chain.lower, chain.upper)
-    return t, th, lead
+    return t, _leave_singular(chain, t, th), lead
+
+
+#: The deterministic bend (radians per DOF) that moves a straight chain off its line.
+_UNSTRAIGHTEN = 0.25
+
+
+def _leave_singular(chain, t, th):
+    """Start angles bent out of the singular start: a straight chain whose target lies on
+    its line (in front or behind) but is not reached. There every joint's axis sees the
+    target along the bones, so CCD's steps, the Jacobian's columns along the line and
+    FABRIK's reaching all vanish. Each DOF of those solves is turned by
+    :data:`_UNSTRAIGHTEN` (the other way where the upper limit forbids it, clamped into
+    the limits), the same for every call: the result is deterministic."""
+    if chain.n_dofs == 0 or th.size == 0:
+        return th
+    f = chain.forward(th)
+    P = np.concatenate([f["positions"], f["effector"][..., None, :]], axis=-2)
+    d = P - P[..., :1, :]
+    reach = _norm(d).max(axis=-1)
+    if not np.any(reach > 0):
+        return th
+    ln = _norm(d[..., -1, :])
+    u = d[..., -1, :] / np.where(ln > 0, ln, 1.0)[..., None]
+
+    def off_line(x):                      # distance of x from the line through P0 along u
+        return _norm(x - np.sum(x * u[..., None, :], axis=-1, keepdims=True) * u[..., None, :])
+
+    eps = 1e-9 * np.where(reach > 0, reach, 1.0)
+    straight = (off_line(d).max(axis=-1) <= eps) & (_norm(d[..., -1, :]) > eps)
+    rel = (t - P[..., 0, :])[..., None, :]
+    singular = straight & (off_line(rel)[..., 0] <= eps) & (_norm(f["effector"] - t) > eps)
+    if not np.any(singular):
+        return th
+    up = th + _UNSTRAIGHTEN
+    bent = np.clip(np.where(up > chain.upper, th - _UNSTRAIGHTEN, up), chain.lower, chain.upper)
+    return np.where(singular[..., None], bent, th)
 
 
 def _check_iter(max_iter, tol):

@@ -12,6 +12,9 @@ from .result import TwoBoneResult
 
 __all__ = ["two_bone"]
 
+#: Limb sizes (largest coordinate difference) solved without rescaling.
+_SCALE_LO, _SCALE_HI = 1e-100, 1e100
+
 
 def _two_bone_core(a, b, c, t, pole, soft, tol):
     ab, bc = b - a, c - b
@@ -21,7 +24,7 @@ def _two_bone_core(a, b, c, t, pole, soft, tol):
     dmax = l1 + l2
     dmin = np.abs(l1 - l2)
     # soft limit (exponential approach to full extension) so the end does not snap
-    if soft > 0:
+    if np.any(soft > 0):
         ds = np.maximum(dmax - soft, dmin)
         k = np.maximum(dmax - ds, 1e-300)
         soft_d = ds + k * (1.0 - np.exp(-(d - ds) / k))
@@ -132,11 +135,33 @@ def two_bone(root, target=None, pole=None, *, mid=None, end=None, pose=None,
     c = as_float_array(end, "end", trailing=(3,))
     t = as_float_array(target, "target", trailing=(3,))
     if pole is None:
-        pole = b + (b - 0.5 * (a + c))
+        with np.errstate(over="ignore", invalid="ignore"):
+            pole = b + (b - 0.5 * (a + c))
+        if not np.all(np.isfinite(pole)):
+            raise ValueError("root, mid, end: the default pole overflows (coordinates too "
+                             "large to subtract); pass a pole")
     p = as_float_array(pole, "pole", trailing=(3,))
     lead = np.broadcast_shapes(a.shape, b.shape, c.shape, t.shape, p.shape)
     a, b, c, t, p = (np.broadcast_to(x, lead) for x in (a, b, c, t, p))
-    root_R, mid_R, b_out, c_out, ok, err = _two_bone_core(a, b, c, t, p, soft, tol)
+    # the geometry is scale invariant: limbs of size far from 1 (1e200 or 1e-200) are
+    # solved relative to the root and divided by a power of two (exact), so the law of
+    # cosines' squares neither overflow nor underflow; other limbs take the plain path
+    with np.errstate(over="ignore", invalid="ignore"):
+        rel = np.stack([b - a, c - a, t - a, p - a])
+    if not np.all(np.isfinite(rel)):
+        raise ValueError("root, mid, end, target, pole: the differences between the points "
+                         "overflow (coordinates too large to subtract)")
+    size = np.abs(rel).max(axis=(0, -1))
+    if size.size and not (size.min() >= _SCALE_LO and size.max() <= _SCALE_HI):
+        sc = np.where(size > 0, np.exp2(np.floor(np.log2(np.where(size > 0, size, 1.0)))), 1.0)
+        sc = np.where((size >= _SCALE_LO) & (size <= _SCALE_HI), 1.0, sc)[..., None]
+        z = np.zeros(lead)
+        root_R, mid_R, b_out, c_out, _, err = _two_bone_core(
+            z, rel[0] / sc, rel[1] / sc, rel[2] / sc, rel[3] / sc, soft / sc[..., 0], 0.0)
+        b_out, c_out, err = a + b_out * sc, a + c_out * sc, err * sc[..., 0]
+        ok = err <= tol
+    else:
+        root_R, mid_R, b_out, c_out, ok, err = _two_bone_core(a, b, c, t, p, soft, tol)
     return TwoBoneResult(root_rotation=root_R, mid_rotation=mid_R, mid=b_out, end=c_out,
                          reached=ok, error=err, converged=ok,
                          iterations=np.zeros(ok.shape, dtype=np.int64))

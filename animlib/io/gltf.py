@@ -7,7 +7,12 @@ accessor itself so that it can check it:
 - a buffer URI must stay inside the model's folder (``../`` or an absolute path
   is a ``ValueError``), the file must exist and hold ``byteLength`` bytes;
 - an accessor must fit inside its buffer view, and the view inside its buffer
-  (sparse accessors too: their indices must stay below the accessor's count).
+  (sparse accessors too: their indices must stay below the accessor's count);
+  an accessor without a buffer view holds at most :data:`MAX_UNBACKED_BYTES`, so
+  no allocation is larger than what the file holds or that documented limit;
+- every index, count, offset and stride is checked, and every error is a
+  ``ValueError`` naming its JSON path (``animations[0].samplers[3]``,
+  ``accessors[5].count``, ``bufferViews[2].byteStride``, ``nodes[4].children``).
 
 What is returned (:class:`GltfModel`):
 
@@ -35,7 +40,6 @@ model (scene) transform.
 """
 from __future__ import annotations
 
-import base64
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -44,19 +48,13 @@ import numpy as np
 from animlib import quaternion as quat
 from animlib import skinning as sk
 from animlib.motion import Motion
-from animlib.skeleton import (
-    Pose,
-    Skeleton,
-    _sqt_to_matrix_impl,
-    forward_kinematics,
-    matrix_to_sqt,
-)
+from animlib.skeleton import Pose, Skeleton, forward_kinematics, matrix_to_sqt
 
-__all__ = ["GltfModel", "Channel", "load"]
+from . import _gltf_read as _rd
+from ._gltf_read import MAX_UNBACKED_BYTES, index
 
-_COMPONENT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16,
-              5125: np.uint32, 5126: np.float32}
-_NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
+__all__ = ["GltfModel", "Channel", "load", "MAX_UNBACKED_BYTES"]
+
 _INTERP = {"STEP": "step", "LINEAR": "linear", "CUBICSPLINE": "hermite"}
 
 
@@ -169,7 +167,11 @@ class GltfModel:
         if not (np.isfinite(fps) and fps > 0):
             raise ValueError(f"fps: expected a positive frame rate, got {fps!r}")
         c = self.clips[clip]
-        n = int(np.floor(c.duration * fps + 1e-9)) + 1
+        n = np.floor(c.duration * fps + 1e-9) + 1
+        if not n * self.skeleton.n_joints <= c.MAX_SAMPLES:
+            raise ValueError(f"fps: {n:.4g} frames of {self.skeleton.n_joints} joints is more "
+                             f"than Clip.MAX_SAMPLES = {c.MAX_SAMPLES} joint samples")
+        n = int(n)
         pose = c.sample(np.arange(n) / fps, base=self.skeleton)
         return Motion(self.skeleton, pose, 1.0 / fps, name=clip)
 
@@ -198,127 +200,7 @@ class GltfModel:
 
 
 # ----------------------------------------------------------------- buffers
-
-
-def _err(msg):
-    return ValueError(msg)
-
-
-def _load_buffers(g, folder: Path, blob: bytes | None) -> list:
-    out = []
-    root = folder.resolve()
-    for i, b in enumerate(g.buffers or []):
-        n = int(b.byteLength or 0)
-        if b.uri is None:
-            if blob is None:
-                raise _err(f"buffers[{i}]: has no uri and the file has no binary chunk")
-            data = blob
-        elif b.uri.startswith("data:"):
-            try:
-                data = base64.b64decode(b.uri.split(",", 1)[1], validate=True)
-            except (IndexError, ValueError) as exc:
-                raise _err(f"buffers[{i}]: bad data URI ({exc})") from None
-        else:
-            from urllib.parse import unquote
-
-            rel = unquote(b.uri)
-            target = (folder / rel).resolve()
-            if Path(rel).is_absolute() or not target.is_relative_to(root):
-                raise _err(f"buffers[{i}]: uri {b.uri!r} leaves the model's folder {folder}")
-            if not target.is_file():
-                raise _err(f"buffers[{i}]: file {b.uri!r} not found in {folder}")
-            data = target.read_bytes()
-        if len(data) < n:
-            raise _err(f"buffers[{i}]: byteLength is {n} but only {len(data)} bytes are there")
-        out.append(memoryview(data)[:n])
-    return out
-
-
-def _read_view(g, buffers, view_index, byte_offset, count, dt, nc, what) -> np.ndarray:
-    """``count`` elements of ``nc`` components from a buffer view, bounds-checked."""
-    if view_index is None or not (0 <= view_index < len(g.bufferViews or [])):
-        raise _err(f"{what}: bufferView {view_index} out of range")
-    v = g.bufferViews[view_index]
-    if not (0 <= v.buffer < len(buffers)):
-        raise _err(f"bufferViews[{view_index}]: buffer {v.buffer} out of range")
-    buf = buffers[v.buffer]
-    v_off = int(v.byteOffset or 0)
-    v_len = int(v.byteLength)
-    if v_off + v_len > len(buf):
-        raise _err(f"bufferViews[{view_index}]: bytes {v_off}..{v_off + v_len} run past "
-                   f"buffer {v.buffer} ({len(buf)} bytes)")
-    elem = nc * dt.itemsize
-    stride = int(v.byteStride or elem)
-    off = int(byte_offset or 0)
-    need = off + (stride * (count - 1) + elem if count else 0)
-    if need > v_len:
-        raise _err(f"{what}: {count} elements of {elem} bytes (stride {stride}) "
-                   f"from offset {off} need {need} bytes but bufferView {view_index} "
-                   f"has {v_len}")
-    start = v_off + off
-    if count == 0:
-        return np.zeros((0, nc), dtype=dt)
-    if stride == elem:
-        return np.frombuffer(buf, dtype=dt, count=count * nc, offset=start).reshape(count, nc)
-    # interleaved: take each element's bytes out of its stride
-    rows = np.frombuffer(buf, dtype=np.uint8, count=need - off, offset=start)
-    rows = np.concatenate([rows, np.zeros(count * stride - len(rows), np.uint8)])
-    return rows.reshape(count, stride)[:, :elem].copy().view(dt).reshape(count, nc)
-
-
-def _accessor(g, buffers, index: int) -> np.ndarray:
-    """Read accessor ``index`` as float64 or integer array ``(count, ncomp)``.
-
-    Sparse accessors are applied on top of their base (the buffer view, or zeros).
-    """
-    if index is None or not (0 <= index < len(g.accessors or [])):
-        raise _err(f"accessors: index {index!r} out of range")
-    a = g.accessors[index]
-    if a.componentType not in _COMPONENT:
-        raise _err(f"accessors[{index}]: unknown componentType {a.componentType}")
-    if a.type not in _NCOMP:
-        raise _err(f"accessors[{index}]: unknown type {a.type!r}")
-    dt = np.dtype(_COMPONENT[a.componentType]).newbyteorder("<")
-    nc = _NCOMP[a.type]
-    count = int(a.count)
-    if a.bufferView is None:
-        arr = np.zeros((count, nc), dtype=dt)
-    else:
-        arr = _read_view(g, buffers, a.bufferView, a.byteOffset, count, dt, nc,
-                         f"accessors[{index}]")
-    sp = getattr(a, "sparse", None)
-    if sp is not None:
-        n = int(sp.count)
-        it = _COMPONENT.get(sp.indices.componentType)
-        if it is None or np.dtype(it).kind != "u":
-            raise _err(f"accessors[{index}].sparse: index componentType "
-                       f"{sp.indices.componentType} is not an unsigned integer")
-        idx = _read_view(g, buffers, sp.indices.bufferView, sp.indices.byteOffset, n,
-                         np.dtype(it).newbyteorder("<"), 1,
-                         f"accessors[{index}].sparse.indices")[:, 0].astype(np.int64)
-        val = _read_view(g, buffers, sp.values.bufferView, sp.values.byteOffset, n, dt, nc,
-                         f"accessors[{index}].sparse.values")
-        if n and idx.max() >= count:
-            raise _err(f"accessors[{index}].sparse: index {int(idx.max())} past count {count}")
-        arr = arr.copy()
-        arr[idx] = val
-    if a.normalized and dt.kind in "iu":
-        info = np.iinfo(dt)
-        arr = np.maximum(arr.astype(np.float64) / info.max, -1.0)
-    elif dt.kind == "f":
-        arr = arr.astype(np.float64)
-    if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
-        raise _err(f"accessors[{index}]: contains non-finite values")
-    return arr
-
-
-def _node_matrix(n) -> np.ndarray:
-    if n.matrix is not None:
-        return np.asarray(n.matrix, dtype=np.float64).reshape(4, 4).T
-    s = np.asarray(n.scale if n.scale is not None else [1, 1, 1], dtype=np.float64)
-    q = quat.from_xyzw(np.asarray(n.rotation if n.rotation is not None else [0, 0, 0, 1], float))
-    t = np.asarray(n.translation if n.translation is not None else [0, 0, 0], dtype=np.float64)
-    return _sqt_to_matrix_impl(s, quat.normalize(q), t)
+# checked reading of buffers, views and accessors lives in animlib/io/_gltf_read.py
 
 
 def _vertex_normals(v, f):
@@ -352,8 +234,10 @@ def load(path, *, skin: int = 0) -> GltfModel:
     ------
     ValueError
         When the file is missing or not glTF 2.0, has no such skin or no skinned
-        triangle mesh, a buffer URI leaves the folder or names a missing file,
-        or an accessor runs past its buffer.
+        triangle mesh, a buffer URI leaves the folder or names a missing file, an
+        accessor runs past its buffer or has the wrong type for its use, an index,
+        count, offset or stride is out of range, or the nodes form a cycle. The
+        message starts with the JSON path of the offending value.
 
     See Also
     --------
@@ -375,52 +259,86 @@ def load(path, *, skin: int = 0) -> GltfModel:
         raise ValueError(f"path: {path.name} is not a readable glTF file ({exc})") from None
     if g is None or g.asset is None or not str(g.asset.version or "").startswith("2"):
         raise ValueError(f"path: {path.name} is not a glTF 2.0 file")
-    buffers = _load_buffers(g, path.parent, blob)
+    try:
+        return _build(g, path, blob, skin)
+    except (TypeError, AttributeError, KeyError, IndexError, OverflowError) as exc:
+        # a JSON value of an unexpected kind that no check above names (a string where
+        # an object belongs, ...): still a malformed file, so still a ValueError
+        raise ValueError(f"path: {path.name} is not a valid glTF file "
+                         f"({type(exc).__name__}: {exc})") from None
+
+
+def _located(where: str, exc: ValueError) -> ValueError:
+    """``exc`` with the JSON path ``where`` in front (unless it names one already)."""
+    msg = str(exc)
+    return ValueError(msg if msg.startswith(where) else f"{where}: {msg}")
+
+
+def _build(g, path: Path, blob, skin: int) -> GltfModel:
+    buffers = _rd.load_buffers(g, path.parent, blob)
     nodes = g.nodes or []
-    if not (0 <= skin < len(g.skins or [])):
-        raise ValueError(f"skin: file has {len(g.skins or [])} skins, no skin {skin}")
-    s = g.skins[skin]
-    skin_nodes = np.asarray(s.joints, dtype=np.int64)
-    if len(skin_nodes) == 0 or np.any((skin_nodes < 0) | (skin_nodes >= len(nodes))):
-        raise ValueError(f"skins[{skin}]: joints {skin_nodes.tolist()} are not valid nodes")
+    skins = g.skins or []
+    if not (isinstance(skin, (int, np.integer)) and 0 <= skin < len(skins)):
+        raise ValueError(f"skin: file has {len(skins)} skins, no skin {skin}")
+    s = skins[skin]
+    if not isinstance(s.joints, list) or not s.joints:
+        raise ValueError(f"skins[{skin}].joints: expected a non-empty list of nodes")
+    try:
+        skin_nodes = np.array([index(j, len(nodes), f"skins[{skin}].joints[{i}]", "nodes")
+                               for i, j in enumerate(s.joints)], dtype=np.int64)
+    except ValueError as exc:
+        raise ValueError(f"skins[{skin}]: joints {s.joints} are not valid nodes ({exc})") from None
+    if len(set(skin_nodes.tolist())) != len(skin_nodes):
+        raise ValueError(f"skins[{skin}].joints: a node appears twice ({skin_nodes.tolist()})")
     n_j = len(skin_nodes)
     if s.inverseBindMatrices is None:
         ibm = np.tile(np.eye(4), (n_j, 1, 1))
     else:
-        ibm = _accessor(g, buffers, s.inverseBindMatrices).reshape(-1, 4, 4).transpose(0, 2, 1)
+        ibm = _rd.accessor(g, buffers, s.inverseBindMatrices,
+                           f"skins[{skin}].inverseBindMatrices", ("MAT4",), _rd.FLOAT)
+        ibm = ibm.reshape(-1, 4, 4).transpose(0, 2, 1)
         if len(ibm) != n_j:
-            raise ValueError(f"skins[{skin}]: {len(ibm)} inverse bind matrices for {n_j} joints")
+            raise ValueError(f"skins[{skin}].inverseBindMatrices: {len(ibm)} matrices for "
+                             f"{n_j} joints")
+        if not np.all(np.abs(np.linalg.det(ibm)) > 1e-300):
+            j = int(np.flatnonzero(~(np.abs(np.linalg.det(ibm)) > 1e-300))[0])
+            raise ValueError(f"skins[{skin}].inverseBindMatrices: matrix {j} is singular")
 
     # --- skeleton: the joints and their ancestors, in topological (BFS) order
     parent = np.full(len(nodes), -1, dtype=np.int64)
+    children = []
     for i, n in enumerate(nodes):
-        for c in n.children or []:
-            if not (0 <= c < len(nodes)):
-                raise ValueError(f"nodes[{i}]: child {c} is not a node")
+        kids = n.children or []
+        if not isinstance(kids, list):
+            raise ValueError(f"nodes[{i}].children: expected a list, got {kids!r}")
+        kids = [index(c, len(nodes), f"nodes[{i}].children", "nodes") for c in kids]
+        for c in kids:
             if parent[c] != -1:
                 raise ValueError(f"nodes[{c}]: has two parents ({parent[c]} and {i})")
             parent[c] = i
+        children.append(kids)
     keep = set()
     for jn in skin_nodes:
-        k, steps = int(jn), 0
+        k, walk = int(jn), []
         while k != -1 and k not in keep:
-            keep.add(k)
+            if k in walk:
+                raise ValueError(f"nodes[{k}].children: the node hierarchy has a cycle "
+                                 f"through nodes {walk[walk.index(k):]}")
+            walk.append(k)
             k = int(parent[k])
-            steps += 1
-            if steps > len(nodes):
-                raise ValueError(f"nodes: the hierarchy above node {jn} has a cycle")
+        keep.update(walk)
     roots = sorted(k for k in keep if parent[k] == -1 or parent[k] not in keep)
     order, frontier = [], roots
     while frontier:
         order += frontier
-        frontier = [c for k in frontier for c in (nodes[k].children or []) if c in keep]
+        frontier = [c for k in frontier for c in children[k] if c in keep]
     synthetic = len(roots) > 1
     names, used = [], set()
     if synthetic:
         names.append("__root__")
         used.add("__root__")
     for k in order:
-        base = nodes[k].name or f"node{k}"
+        base = nodes[k].name if isinstance(nodes[k].name, str) and nodes[k].name else f"node{k}"
         nm, c = base, 1
         while nm in used:
             nm, c = f"{base}.{c}", c + 1
@@ -430,24 +348,30 @@ def load(path, *, skin: int = 0) -> GltfModel:
     index_of = {k: i for i, k in enumerate(node_list) if k != -1}
     parents = [(-1 if k == -1 else index_of.get(int(parent[k]), 0 if synthetic else -1))
                for k in node_list]
-    local = np.stack([np.eye(4) if k == -1 else _node_matrix(nodes[k]) for k in node_list])
-    sc, rot, tr = matrix_to_sqt(local)
-    skeleton = Skeleton(names, parents, Pose(sc, rot, tr))
+    local = np.stack([np.eye(4) if k == -1 else _rd.node_matrix(nodes[k], k) for k in node_list])
+    try:
+        sc, rot, tr = matrix_to_sqt(local)
+        skeleton = Skeleton(names, parents, Pose(sc, rot, tr))
+    except ValueError as exc:
+        raise _located("nodes", exc) from None
     joints = np.array([index_of[int(k)] for k in skin_nodes], dtype=np.int64)
 
     # --- mesh: every triangle primitive of the nodes that use this skin
+    meshes = g.meshes or []
     verts, norms, jnts, wts, faces, notes = [], [], [], [], [], []
     offset = 0
     mesh_world = None
     for i, n in enumerate(nodes):
         if n.mesh is None or n.skin != skin:
             continue
+        mi = index(n.mesh, len(meshes), f"nodes[{i}].mesh", "meshes")
         if mesh_world is None:
             mesh_world, k = np.eye(4), i
             while k != -1:
-                mesh_world = _node_matrix(nodes[k]) @ mesh_world
+                mesh_world = _rd.node_matrix(nodes[k], k) @ mesh_world
                 k = int(parent[k])
-        for pi, prim in enumerate(g.meshes[n.mesh].primitives):
+        for pi, prim in enumerate(meshes[mi].primitives or []):
+            here = f"meshes[{mi}].primitives[{pi}]"
             at = prim.attributes
             mode = 4 if prim.mode is None else prim.mode
             if mode != 4:
@@ -457,99 +381,143 @@ def load(path, *, skin: int = 0) -> GltfModel:
                 notes.append(f"nodes[{i}] primitive {pi}: no POSITION/JOINTS_0/WEIGHTS_0, "
                              "skipped")
                 continue
-            p = _accessor(g, buffers, at.POSITION)
-            jj = _accessor(g, buffers, at.JOINTS_0).astype(np.int64)
-            ww = _accessor(g, buffers, at.WEIGHTS_0).astype(np.float64)
+            p = _rd.accessor(g, buffers, at.POSITION, f"{here}.attributes.POSITION",
+                             ("VEC3",), _rd.FLOAT)
+            jj = _rd.accessor(g, buffers, at.JOINTS_0, f"{here}.attributes.JOINTS_0",
+                              ("VEC4",), (5121, 5123)).astype(np.int64)
+            ww = _rd.accessor(g, buffers, at.WEIGHTS_0, f"{here}.attributes.WEIGHTS_0",
+                              ("VEC4",), (5126, 5121, 5123)).astype(np.float64)
             if len(jj) != len(p) or len(ww) != len(p):
-                raise ValueError(f"meshes[{n.mesh}] primitive {pi}: JOINTS_0/WEIGHTS_0 counts "
-                                 "differ from POSITION")
+                raise ValueError(f"{here}: JOINTS_0/WEIGHTS_0 counts differ from POSITION")
+            if np.any(ww < 0):
+                raise ValueError(f"{here}.attributes.WEIGHTS_0: negative weights")
             if prim.indices is None:
                 if len(p) % 3:
-                    raise ValueError(f"meshes[{n.mesh}] primitive {pi}: {len(p)} vertices "
-                                     "is not a multiple of 3")
+                    raise ValueError(f"{here}: {len(p)} vertices is not a multiple of 3")
                 f = np.arange(len(p)).reshape(-1, 3)
             else:
-                f = _accessor(g, buffers, prim.indices).astype(np.int64).reshape(-1, 3)
+                f = _rd.accessor(g, buffers, prim.indices, f"{here}.indices", ("SCALAR",),
+                                 _rd.UINT).astype(np.int64)
+                if len(f) % 3:
+                    raise ValueError(f"{here}.indices: {len(f)} indices is not a multiple of 3")
+                f = f.reshape(-1, 3)
                 if f.size and (f.min() < 0 or f.max() >= len(p)):
-                    raise ValueError(f"meshes[{n.mesh}] primitive {pi}: index {f.max()} past "
+                    raise ValueError(f"{here}.indices: index {f.max()} past {len(p)} vertices")
+            if at.NORMAL is not None:
+                nn = _rd.accessor(g, buffers, at.NORMAL, f"{here}.attributes.NORMAL",
+                                  ("VEC3",), _rd.FLOAT)
+                if len(nn) != len(p):
+                    raise ValueError(f"{here}.attributes.NORMAL: {len(nn)} normals for "
                                      f"{len(p)} vertices")
-            nn = _accessor(g, buffers, at.NORMAL) if at.NORMAL is not None else \
-                _vertex_normals(p, f)
+            else:
+                nn = _vertex_normals(p, f)
             bad = (ww > 0) & ((jj < 0) | (jj >= n_j))
             if bad.any():
                 v, k = np.argwhere(bad)[0]
-                raise ValueError(f"meshes[{n.mesh}] primitive {pi}: vertex {v} uses joint "
-                                 f"{jj[v, k]} but the skin has {n_j}")
+                raise ValueError(f"{here}: vertex {v} uses joint {jj[v, k]} but the skin has "
+                                 f"{n_j}")
+            try:
+                wn = sk.normalize_weights(ww)
+            except ValueError as exc:
+                raise _located(f"{here}.attributes.WEIGHTS_0", exc) from None
             verts.append(p)
             norms.append(nn)
             jnts.append(np.where(ww > 0, jj, 0))
-            wts.append(sk.normalize_weights(ww))
+            wts.append(wn)
             faces.append(f + offset)
             offset += len(p)
     if not verts:
         raise ValueError(f"skin: no skinned triangle mesh uses skin {skin}")
     bind_world = np.linalg.inv(ibm)
+    jset = set(skin_nodes.tolist())
     jparents = []
     for k in skin_nodes:
         a = int(parent[k])
-        while a != -1 and a not in set(skin_nodes.tolist()):
+        while a != -1 and a not in jset:
             a = int(parent[a])
         jparents.append(-1 if a == -1 else int(np.flatnonzero(skin_nodes == a)[0]))
-    mesh = sk.SkinnedMesh(vertices=np.concatenate(verts), faces=np.concatenate(faces),
-                          joints=np.concatenate(jnts), weights=np.concatenate(wts),
-                          bind_world=bind_world, parents=np.asarray(jparents),
-                          names=[names[i] for i in joints], normals=np.concatenate(norms),
-                          skeleton=skeleton, extra={"source": str(path)})
-
-    # --- animations
-    clips, channels = {}, {}
-    from animlib.clip import Clip, Track
-
-    for ai, anim in enumerate(g.animations or []):
-        aname = anim.name or f"animation{ai}"
-        raw, chans = [], []
-        for ci, ch in enumerate(anim.channels):
-            if ch.target is None or ch.target.node is None:
-                continue
-            smp = anim.samplers[ch.sampler]
-            interp = smp.interpolation or "LINEAR"
-            if interp not in _INTERP:
-                raise ValueError(f"animations[{ai}] sampler {ch.sampler}: unknown interpolation "
-                                 f"{interp!r}")
-            times = _accessor(g, buffers, smp.input)[:, 0]
-            vals = _accessor(g, buffers, smp.output)
-            path_ = ch.target.path
-            k = len(times)
-            tin = tout = None
-            if interp == "CUBICSPLINE":
-                if len(vals) != 3 * k:
-                    raise ValueError(f"animations[{ai}] channel {ci}: CUBICSPLINE needs 3×{k} "
-                                     f"outputs, got {len(vals)}")
-                vals = vals.reshape(k, 3, -1)
-                tin, vals, tout = vals[:, 0], vals[:, 1], vals[:, 2]
-            elif len(vals) != k and path_ != "weights":
-                raise ValueError(f"animations[{ai}] channel {ci}: {len(vals)} outputs for "
-                                 f"{k} key times")
-            if path_ == "rotation":
-                vals = quat.from_xyzw(vals)
-                if tin is not None:
-                    tin, tout = quat.from_xyzw(tin), quat.from_xyzw(tout)
-                else:
-                    vals = quat.normalize(vals)
-            raw.append(Channel(int(ch.target.node), path_, times, vals, interp, tin, tout))
-            node = int(ch.target.node)
-            if path_ not in ("rotation", "translation", "scale") or node not in index_of:
-                continue
-            if path_ == "rotation" and interp == "CUBICSPLINE":
-                vals = vals / np.linalg.norm(vals, axis=-1, keepdims=True)
-            track = Track(times, vals[:, None, :], _INTERP[interp],
-                          rotation=path_ == "rotation", shortest=interp != "CUBICSPLINE",
-                          in_tangents=None if tin is None else tin[:, None, :],
-                          out_tangents=None if tout is None else tout[:, None, :])
-            chans.append((path_, [index_of[node]], track))
-        channels[aname] = raw
-        if chans:
-            clips[aname] = Clip(skeleton.names, chans, name=aname)
+    try:
+        mesh = sk.SkinnedMesh(vertices=np.concatenate(verts), faces=np.concatenate(faces),
+                              joints=np.concatenate(jnts), weights=np.concatenate(wts),
+                              bind_world=bind_world, parents=np.asarray(jparents),
+                              names=[names[i] for i in joints], normals=np.concatenate(norms),
+                              skeleton=skeleton, extra={"source": str(path)})
+    except ValueError as exc:
+        raise _located(f"skins[{skin}]", exc) from None
+    clips, channels = _animations(g, buffers, skeleton, index_of, len(nodes))
     return GltfModel(path=path, skeleton=skeleton, joints=joints, inverse_bind=ibm, mesh=mesh,
                      clips=clips, channels=channels, node_of_joint=np.asarray(node_list),
                      mesh_world=mesh_world, notes=notes)
+
+
+_PATH_TYPES = {"translation": ("VEC3",), "scale": ("VEC3",), "rotation": ("VEC4",),
+               "weights": ("SCALAR",)}
+
+
+def _animations(g, buffers, skeleton, index_of, n_nodes):
+    """Clips and raw channels of every animation (each error names its JSON path)."""
+    from animlib.clip import Clip, Track
+
+    clips, channels = {}, {}
+    for ai, anim in enumerate(g.animations or []):
+        aname = anim.name if isinstance(anim.name, str) and anim.name else f"animation{ai}"
+        samplers = anim.samplers or []
+        raw, chans = [], []
+        for ci, ch in enumerate(anim.channels or []):
+            here = f"animations[{ai}].channels[{ci}]"
+            if ch.target is None or ch.target.node is None:
+                continue
+            si = index(ch.sampler, len(samplers), f"{here}.sampler",
+                       f"animations[{ai}].samplers")
+            smp = samplers[si]
+            at = f"animations[{ai}].samplers[{si}]"
+            interp = smp.interpolation or "LINEAR"
+            if interp not in _INTERP:
+                raise ValueError(f"{at}.interpolation: unknown interpolation {interp!r}")
+            path_ = ch.target.path
+            if path_ not in _PATH_TYPES:
+                raise ValueError(f"{here}.target.path: unknown path {path_!r}")
+            node = index(ch.target.node, n_nodes, f"{here}.target.node", "nodes")
+            times = _rd.accessor(g, buffers, smp.input, f"{at}.input", ("SCALAR",),
+                                 _rd.FLOAT)[:, 0]
+            comps = _rd.FLOAT if path_ in ("translation", "scale") else _rd.FLOAT_OR_NORMALIZED
+            vals = _rd.accessor(g, buffers, smp.output, f"{at}.output", _PATH_TYPES[path_],
+                                comps)
+            k = len(times)
+            if k == 0:
+                raise ValueError(f"{at}.input: no key times")
+            tin = tout = None
+            if interp == "CUBICSPLINE":
+                if (len(vals) % (3 * k) if path_ == "weights" else len(vals) != 3 * k):
+                    raise ValueError(f"{at}.output: CUBICSPLINE needs 3×{k} outputs, got "
+                                     f"{len(vals)}")
+                vals = vals.reshape(k, 3, -1)
+                tin, vals, tout = vals[:, 0], vals[:, 1], vals[:, 2]
+            elif len(vals) != k and path_ != "weights":
+                raise ValueError(f"{at}.output: {len(vals)} outputs for {k} key times")
+            try:
+                if path_ == "rotation":
+                    vals = quat.from_xyzw(vals)
+                    if tin is not None:
+                        tin, tout = quat.from_xyzw(tin), quat.from_xyzw(tout)
+                    else:
+                        vals = quat.normalize(vals)
+                raw.append(Channel(node, path_, times, vals, interp, tin, tout))
+                if path_ == "weights" or node not in index_of:
+                    continue
+                if path_ == "rotation" and interp == "CUBICSPLINE":
+                    vals = quat.normalize(vals)
+                track = Track(times, vals[:, None, :], _INTERP[interp],
+                              rotation=path_ == "rotation", shortest=interp != "CUBICSPLINE",
+                              in_tangents=None if tin is None else tin[:, None, :],
+                              out_tangents=None if tout is None else tout[:, None, :])
+            except ValueError as exc:
+                raise _located(at, exc) from None
+            chans.append((path_, [index_of[node]], track))
+        channels[aname] = raw
+        if chans:
+            try:
+                clips[aname] = Clip(skeleton.names, chans, name=aname)
+            except ValueError as exc:
+                raise _located(f"animations[{ai}]", exc) from None
+    return clips, channels

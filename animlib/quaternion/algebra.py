@@ -52,6 +52,33 @@ def _sqnorm(q: np.ndarray) -> np.ndarray:
     return np.einsum("...i,...i->...", q, q)
 
 
+#: |q|² outside this range lost precision (underflow towards subnormals) or overflowed.
+_N2_LO, _N2_HI = 2.0 ** -968, 2.0 ** 968
+
+
+def _scaled_sqnorm(q: np.ndarray):
+    """``(n2, s)`` with ``q / s[..., None]`` of squared norm ``n2`` and no overflow or
+    underflow (as ``np.hypot`` does: divide by the largest component first).
+
+    The fast path: where every plain ``|q|²`` is in range (two reductions decide it
+    for the whole batch), ``n2`` is exactly :func:`_sqnorm` and ``s`` is ``None``.
+    Otherwise only the rows out of range are rescaled (``s`` is 1 elsewhere). A zero
+    quaternion gives ``n2 = 0``.
+    """
+    n2 = _sqnorm(q)
+    if not n2.size or (n2.min() >= _N2_LO and n2.max() <= _N2_HI):
+        return n2, None
+    shape = n2.shape
+    n2, q2 = np.array(n2).reshape(-1), q.reshape(-1, q.shape[-1])
+    s = np.ones(n2.shape)
+    bad = ~((n2 >= _N2_LO) & (n2 <= _N2_HI))
+    m = np.abs(q2[bad]).max(axis=-1)
+    m = np.where(m > 0, m, 1.0)
+    n2[bad] = _sqnorm(q2[bad] / m[:, None])    # a zero row stays 0 (m was set to 1)
+    s[bad] = m
+    return n2.reshape(shape), s.reshape(shape)
+
+
 def _sqnorm_check(q: np.ndarray) -> np.ndarray:
     # for validation only: (q * q) @ ones is about twice as fast as einsum for a
     # last axis of 4, but BLAS may round a batch differently from a single row,
@@ -312,7 +339,8 @@ def norm(q) -> np.ndarray:
     --------
     normalize, dot
     """
-    return np.sqrt(_sqnorm(_arr(q, "q")))
+    n2, s = _scaled_sqnorm(_arr(q, "q"))
+    return np.sqrt(n2) if s is None else np.sqrt(n2) * s
 
 
 def inv(q) -> np.ndarray:
@@ -337,10 +365,13 @@ def inv(q) -> np.ndarray:
     conj, normalize
     """
     q = _arr(q, "q")
-    n2 = _sqnorm(q)
+    n2, s = _scaled_sqnorm(q)
     _require_nonzero(n2, "q")
     out = -q
     out[..., 0] = q[..., 0]
+    if s is not None:
+        # huge or tiny q: q*/|q|² = (q*/s) / (|q/s|² s), no intermediate overflow
+        return out / s[..., None] / (n2 * s)[..., None]
     return out / n2[..., None]
 
 
@@ -367,8 +398,10 @@ def normalize(q) -> np.ndarray:
     norm, inv
     """
     q = _arr(q, "q")
-    n2 = _sqnorm(q)
+    n2, s = _scaled_sqnorm(q)
     _require_nonzero(n2, "q")
+    if s is not None:
+        return (q / s[..., None]) / np.sqrt(n2)[..., None]
     return q / np.sqrt(n2)[..., None]
 
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .algebra import _arr, _blocked, _mul, _require_nonzero, _require_unit, _sqnorm
+from .algebra import (_arr, _blocked, _mul, _require_nonzero, _require_unit, _scaled_sqnorm,
+                      _sqnorm)
 
 __all__ = ["lerp", "nlerp", "slerp", "exp", "log", "angle_between", "align_signs"]
 
@@ -212,6 +213,10 @@ def _slerp_antipodal(p, q, t, anti, out):
 
 # --------------------------------------------------------------------------- exp / log
 
+#: Largest scalar part whose exponential is a finite double (ln of the largest double).
+_EXP_MAX = float(np.log(np.finfo(float).max))
+
+
 def exp(q) -> np.ndarray:
     """Quaternion exponential ``e^(w, v) = e^w (cos|v|, v sin|v| / |v|)``.
 
@@ -222,11 +227,16 @@ def exp(q) -> np.ndarray:
     Parameters
     ----------
     q : array_like, shape (..., 4)
-        Any finite quaternions.
+        Finite quaternions with scalar part ``w <= ln(max double) ≈ 709.78``.
 
     Returns
     -------
     ndarray, shape (..., 4)
+
+    Raises
+    ------
+    ValueError
+        If some ``e^w`` overflows (a clear error instead of ``inf``/``nan``).
 
     See Also
     --------
@@ -234,8 +244,14 @@ def exp(q) -> np.ndarray:
     """
     q = _arr(q, "q")
     v = q[..., 1:]
-    n = np.sqrt(_sqnorm(v))
-    ew = np.exp(q[..., 0])
+    n2, s = _scaled_sqnorm(v)
+    n = np.sqrt(n2) if s is None else np.sqrt(n2) * s
+    w = q[..., 0]
+    if w.size and w.max() > _EXP_MAX:
+        i = np.unravel_index(int(np.argmax(w)), w.shape) if w.ndim else ()
+        raise ValueError(f"q: scalar part {float(np.max(w))!r} at index {list(i)} makes e^w "
+                         f"overflow (e^w is finite only for w <= {_EXP_MAX:.2f})")
+    ew = np.exp(w)
     out = np.empty(q.shape)
     out[..., 0] = ew * np.cos(n)
     out[..., 1:] = v * (ew * np.sinc(n / np.pi))[..., None]

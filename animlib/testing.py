@@ -28,6 +28,10 @@ def assert_same_rotation(a, b, *, atol: float = 1e-10, err_msg: str = "") -> Non
     err_msg : str
         Extra text for the failure message.
 
+    Returns
+    -------
+    None
+
     Raises
     ------
     AssertionError

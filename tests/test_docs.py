@@ -52,3 +52,53 @@ def test_readme_commands_exist():
     dev = (REPO / "dev").read_text()
     for sub in ("lessons)", "test)"):
         assert sub in dev
+
+
+def _public_callables():
+    """Every public function and method of the core (not viz/check/lessons), by ``__all__``."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    import animlib
+
+    for info in pkgutil.walk_packages(animlib.__path__, "animlib."):
+        name = info.name
+        if name.split(".")[1] in ("viz", "check", "lessons") or name.split(".")[-1].startswith("_"):
+            continue
+        mod = importlib.import_module(name)
+        for attr in getattr(mod, "__all__", []):
+            obj = getattr(mod, attr)
+            if getattr(obj, "__module__", None) != name:
+                continue                                  # re-exported: checked where defined
+            if inspect.isclass(obj):
+                for k, v in vars(obj).items():
+                    if k.startswith("_"):
+                        continue
+                    if isinstance(v, (classmethod, staticmethod)):
+                        yield f"{name}.{attr}.{k}", v.__func__, True
+                    elif inspect.isfunction(v):
+                        yield f"{name}.{attr}.{k}", v, True
+            elif callable(obj):
+                yield f"{name}.{attr}", obj, True
+
+
+def test_public_api_docstrings_have_parameters_and_returns():
+    """numpydoc sections on every public function of the core (issue 11 §3)."""
+    import inspect
+
+    missing = []
+    count = 0
+    for where, fn, needs_returns in _public_callables():
+        count += 1
+        doc = inspect.getdoc(fn) or ""
+        try:
+            params = [p for p in inspect.signature(fn).parameters if p not in ("self", "cls")]
+        except (TypeError, ValueError):
+            params = []
+        lack = [s for s, need in (("Parameters", bool(params)), ("Returns", needs_returns))
+                if need and s not in doc and not (s == "Returns" and "Yields" in doc)]
+        if lack:
+            missing.append(f"{where}: no {' / '.join(lack)} section")
+    assert count > 150, f"only {count} public callables found: the discovery is broken"
+    assert not missing, "\n".join(missing)

@@ -35,7 +35,13 @@ class Hinge:
     upper: float = np.pi
 
     def dofs(self):
-        """The joint's DOFs as ``[(unit axis (3,), lower, upper)]`` (one entry)."""
+        """The joint's degrees of freedom.
+
+        Returns
+        -------
+        list of (ndarray (3,), float, float)
+            One entry: the unit axis in the joint's frame and the limits in radians.
+        """
         a = as_float_array(self.axis, "Hinge.axis", trailing=(3,))
         n = float(np.linalg.norm(a))
         if a.shape != (3,) or n < 1e-12:
@@ -58,7 +64,13 @@ class Ball:
     upper: tuple = (np.pi, np.pi, np.pi)
 
     def dofs(self):
-        """The joint's DOFs as three ``(unit axis (3,), lower, upper)``: x, y, z."""
+        """The joint's degrees of freedom: rotations about x, then y, then z.
+
+        Returns
+        -------
+        list of (ndarray (3,), float, float)
+            Three entries: the unit axis in the joint's frame and the limits in radians.
+        """
         lo = as_float_array(self.lower, "Ball.lower", trailing=(3,))
         hi = as_float_array(self.upper, "Ball.upper", trailing=(3,))
         bad = np.flatnonzero(lo > hi)
@@ -73,7 +85,13 @@ class Fixed:
     """A joint that does not rotate (zero DOF)."""
 
     def dofs(self):
-        """No DOFs: an empty list."""
+        """The joint's degrees of freedom: none.
+
+        Returns
+        -------
+        list
+            An empty list.
+        """
         return []
 
 

@@ -124,14 +124,17 @@ def passed_names(r: CheckResult):
 # -- right answers pass ------------------------------------------------------------------
 
 RIGHT = [
-    ("mul", hamilton), ("mul", quat.mul), ("mul", negated(hamilton)),
-    ("slerp", slerp_ok), ("slerp", quat.slerp), ("slerp", negated(slerp_ok)),
-    ("nlerp", nlerp_ok), ("nlerp", quat.nlerp), ("nlerp", negated(nlerp_ok)),
-    ("to_matrix", matrix_ok), ("to_matrix", quat.to_matrix),
-    ("rotate", rotate_ok), ("rotate", quat.rotate),
+    ("mul", hamilton), ("mul", negated(hamilton)),
+    ("slerp", slerp_ok), ("slerp", negated(slerp_ok)),
+    ("nlerp", nlerp_ok), ("nlerp", negated(nlerp_ok)),
+    ("to_matrix", matrix_ok),
+    ("rotate", rotate_ok),
     ("from_axis_angle", axis_angle_ok), ("from_axis_angle", negated(axis_angle_ok)),
     ("conj", lambda q: q * [1, -1, -1, -1]),
 ]
+#: the library's own functions: right, but what the exercise forbids (tests/test_check_forbid.py)
+LIBRARY = [("mul", quat.mul), ("slerp", quat.slerp), ("nlerp", quat.nlerp),
+           ("to_matrix", quat.to_matrix), ("rotate", quat.rotate)]
 
 
 @pytest.mark.parametrize("name, fn", RIGHT)
@@ -140,6 +143,16 @@ def test_right_answers_pass(name, fn):
     assert r.status == "passed", str(r)
     assert r.passed and not r.failed
     assert all(s.worst is not None and s.worst <= s.tol for s in r.subtests)
+
+
+@pytest.mark.parametrize("name, fn", LIBRARY)
+def test_the_library_agrees_with_its_checker_when_nothing_is_forbidden(name, fn):
+    from animlib.check._core import run
+
+    c = getattr(check, name)
+    r = run(name, fn, c.reference, c.subtests, forbid=())
+    assert r.status == "passed", str(r)
+    assert c(fn).status == "failed"  # as a student's answer it is forbidden
 
 
 # -- classic wrong answers fail under the right sub-test ---------------------------------
@@ -569,8 +582,15 @@ def test_the_docstring_recipe_works_as_written():
         check.registry.update(saved)
     from animlib import curves
 
-    assert ns["hermite_basis"](curves.hermite_basis).passed
-    r = ns["hermite_basis"](lambda t: curves.hermite_basis(t)[::-1])
+    def basis(t):
+        return np.array([2 * t**3 - 3 * t**2 + 1, 3 * t**2 - 2 * t**3, t**3 - 2 * t**2 + t,
+                         t**3 - t**2])
+
+    assert ns["hermite_basis"](basis).passed
+    # the reference is what the exercise asks for: calling it is refused (forbid's default)
+    assert "calls animlib.curves.hermite_basis" in ns["hermite_basis"](
+        lambda t: curves.hermite_basis(t)).message
+    r = ns["hermite_basis"](lambda t: basis(t)[::-1])
     assert r.status == "failed" and r.figure is not None
     assert _re.search(r"F0\.\.F3 on a t grid: worst error", str(r))
 

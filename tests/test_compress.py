@@ -191,7 +191,17 @@ def test_options_are_keyword_only(sk):
 def test_checker_smallest_three_verdicts():
     from animlib import check
 
-    def right(q, b):
+    def right(q, b):                   # written out: calling animlib.compress is refused
+        i = int(np.argmax(np.abs(q)))
+        q = q if q[i] >= 0 else -q
+        rest = np.delete(q, i)
+        n = (1 << b) - 1
+        c = np.round((np.clip(rest * np.sqrt(2), -1, 1) + 1) / 2 * n) / n * 2 - 1
+        c /= np.sqrt(2)
+        out = np.insert(c, i, np.sqrt(max(0.0, 1 - (c * c).sum())))
+        return out / np.linalg.norm(out)
+
+    def library(q, b):
         return cz.dequantize_rotations(*cz.quantize_rotations(q, b), b)
 
     def drop_w(q, b):                  # the classic shortcut: always drop w
@@ -201,6 +211,7 @@ def test_checker_smallest_three_verdicts():
         return np.concatenate([[np.sqrt(max(0.0, 1 - (c * c).sum()))], c])
 
     assert check.smallest_three(right).status == "passed"
+    assert check.smallest_three(library).status == "failed"      # write it yourself
     r = check.smallest_three(drop_w)
     failed = {s.name for s in r.subtests if not s.passed}
     assert "rotations near 180° (w ≈ 0)" in failed and r.status == "failed"

@@ -214,7 +214,7 @@ def rotate_cross_form(q, v):
     return v + w * t + np.cross(u, t)
 
 
-@right("rotate")
+# right, but lesson 01 asks for it without quat.to_matrix: refused (test_check_forbid.py)
 def rotate_via_matrix(q, v):
     return quat.to_matrix(q) @ v
 

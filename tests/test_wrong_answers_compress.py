@@ -194,10 +194,14 @@ def s3_scale_half(q, bits):                       # multiplies by 1/√2 instead
     return _s3(q, bits, scale=1 / S2)
 
 
-@pytest.mark.parametrize("fn", [s3_right, s3_right_library, s3_right_loops])
+@pytest.mark.parametrize("fn", [s3_right, s3_right_loops])
 def test_smallest_three_passes_right_answers(fn):
     r = check.smallest_three(fn)
     assert r.status == "passed", r
+
+
+def test_smallest_three_refuses_animlib_compress():  # lesson 09: "not animlib.compress"
+    assert "your function calls animlib.compress" in check.smallest_three(s3_right_library).message
 
 
 @pytest.mark.parametrize("fn, subtest", [

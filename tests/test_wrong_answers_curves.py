@@ -43,8 +43,8 @@ def test_hermite_midpoint_wrong(name):
 
 def test_hermite_midpoint_right():
     _passes(check.hermite_midpoint(lambda p0, p1, m0, m1: (p0 + p1) / 2 + (m0 - m1) / 8))
-    _passes(check.hermite_midpoint(
-        lambda p0, p1, m0, m1: curves.hermite_basis(0.5) @ np.stack([p0, p1, m0, m1])))
+    assert "calls animlib.curves.hermite_basis" in check.hermite_midpoint(  # lesson 03: without
+        lambda p0, p1, m0, m1: curves.hermite_basis(0.5) @ np.stack([p0, p1, m0, m1])).message
     _passes(check.hermite_midpoint(
         lambda p0, p1, m0, m1: 0.5 * p0 + 0.5 * p1 + 0.125 * m0 - 0.125 * m1))
 

@@ -72,9 +72,13 @@ def _composed_by_atan2(theta):
 
 
 @pytest.mark.parametrize("fn", [lambda th: 2 * np.arccos(np.cos(th / 2) ** 2),
-                                _composed_by_product, _composed_by_atan2])
+                                _composed_by_atan2])
 def test_composed_angle_accepts(fn):
     _assert_passes(check.composed_angle, fn)
+
+
+def test_composed_angle_refuses_the_library():  # lesson 01: without quat.mul, ...
+    assert check.composed_angle(_composed_by_product).status == "failed"
 
 
 # -- lerp_half: norm and angle of lerp(q0, q1, 1/2) ----------------------------------------------
@@ -194,10 +198,14 @@ def _pow_sinc(q, t):
     return np.concatenate([[np.cos(t * a)], q[1:] / s * t * np.sinc(t * a / np.pi)])
 
 
-@pytest.mark.parametrize("fn", [_pow_trig, _pow_sinc,
-                                lambda q, t: quat.exp(t * quat.log(q))])
+@pytest.mark.parametrize("fn", [_pow_trig, _pow_sinc])
 def test_quat_pow_accepts(fn):
     _assert_passes(check.quat_pow, fn)
+
+
+def test_quat_pow_refuses_exp_and_log():  # lesson 02: without quat.exp, quat.log, quat.slerp
+    r = check.quat_pow(lambda q, t: quat.exp(t * quat.log(q)))
+    assert r.status == "failed" and "calls animlib.quaternion.log" in r.message
 
 
 def test_not_attempted():

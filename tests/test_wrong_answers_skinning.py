@@ -133,7 +133,7 @@ def _dqt_sandwich(d, p):
     return np.array([quat.mul(quat.mul(r, np.r_[0.0, x]), quat.conj(r))[1:] for x in p]) + t
 
 
-DQT_RIGHT = [_dqt_matrix, _dqt_sandwich,
+DQT_RIGHT = [_dqt_sandwich,  # _dqt_matrix: right, but lesson 13 forbids dq.to_matrix
              lambda d, p: quat.rotate(d[:4], p) + 2 * quat.mul(d[4:], quat.conj(d[:4]))[1:]]
 
 
@@ -225,9 +225,19 @@ BLEND_WRONG = {
 }
 
 
-@pytest.mark.parametrize("fn", [_blend_right_loop, _blend_right_library])
+def _blend_right_vectorised(dqs, weights):      # lesson 13's answer: pivot = strongest
+    signs = np.where(dqs[:, :4] @ dqs[np.argmax(weights), :4] < 0, -1.0, 1.0)
+    b = (weights * signs) @ dqs
+    return b / np.linalg.norm(b[:4])
+
+
+@pytest.mark.parametrize("fn", [_blend_right_loop, _blend_right_vectorised])
 def test_dqs_blend_right(fn):
     assert check.dqs_blend(fn).status == "passed"
+
+
+def test_dqs_blend_refuses_the_library():  # the exercise asks for the blend itself
+    assert "calls animlib.dualquat.blend" in check.dqs_blend(_blend_right_library).message
 
 
 @pytest.mark.parametrize("name", BLEND_WRONG)

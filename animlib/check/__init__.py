@@ -100,11 +100,25 @@ from ``sys.exit()`` too) becomes an error card naming the student's line; only
 are its own: ``animlib.quaternion.mul = my_mul`` does not change the reference
 (see ``animlib/check/_guard.py``).
 
+An exercise asks the student to *write* a function, so the answer must not be the library's
+(``my_mul = quat.mul``) or call it: ``checker(..., forbid=("animlib.quaternion.mul", ...))``
+names what is off limits — functions, classes (their constructor), methods
+(``"animlib.clip.Track.sample"``), whole modules (``"animlib.compress"``) and constants (found
+by name in the student's code). The default is the public name of ``reference`` when it is a
+library function, else nothing; a checker whose reference is a wrapper states ``forbid=``
+(``()`` for none; tests/test_check_forbid.py insists). While the student's function runs each
+forbidden function is a trap, however the student reached it (``quat.mul``,
+``from animlib.quaternion import mul``, ``np.vectorize``): a call from the student's code fails
+the check with "this exercise asks you to write it yourself: your function calls
+animlib.quaternion.mul", while calls from inside animlib (``quat.normalize`` using it, the
+checker) go through. Allow a helper the lesson offers by leaving it out of ``forbid``.
+
 Available checkers: :func:`available` lists them. Quaternions (lessons 01–02):
 ``mul``, ``conj``, ``from_axis_angle``, ``rotate``, ``to_matrix``, ``from_matrix``,
 ``slerp``, ``nlerp``, ``composed_angle``, ``lerp_half``, ``quat_pow``; rotation
 matrices: ``matrix_2d``, ``matrix_3d``; curves (03–05): ``hermite_basis``,
-``hermite_midpoint``, ``hermite_on_interval``, ``cr_tangents``, ``kb_tangents``,
+``hermite_basis_derivative``, ``hermite_midpoint``, ``hermite_on_interval``,
+``cr_tangents``, ``kb_tangents``,
 ``kb_nonuniform``, ``ease_in_out_speed``, ``equal_arc_length``, ``arc_length_newton``
 (the five new ones and ``cr_tangents`` in ``curve_exercises``); skeletons and
 clips (06–07): ``chain_fk``, ``forward_kinematics``, ``sample_linear``; blending

@@ -153,7 +153,7 @@ class Record:
     error: float          # metric value; inf when the output is unusable
     ok: bool
     problem: str = ""     # "raised ...", "returned shape ...", "returned NaN ..."
-    kind: str = ""        # "", "not attempted", "exception", "shape", "nan"
+    kind: str = ""        # "", "not attempted", "exception", "shape", "nan", "forbidden"
 
 
 @dataclass
@@ -354,10 +354,12 @@ def _as_output(out, want_shape: tuple, rows=None) -> tuple[np.ndarray | None, st
 
 
 def _run_subtest(st: SubTest, fn: Callable, reference: Callable, rng: np.random.Generator,
-                 time_limit: float = TIME_LIMIT) -> tuple[list[Record], str | None, bool]:
+                 time_limit: float = TIME_LIMIT, traps: _guard.Traps | None = None
+                 ) -> tuple[list[Record], str | None, bool]:
     """Run one sub-test; return its records, a checker-bug message (or None), and whether
     the run must stop (the student's function did not return in time)."""
     call = st.call or _default_call
+    traps = traps or _guard.Traps((), None)
     cases = st.cases(rng) if callable(st.cases) else st.cases
     records = []
     for case in cases:
@@ -376,10 +378,14 @@ def _run_subtest(st: SubTest, fn: Callable, reference: Callable, rng: np.random.
         def student(sc=student_case, want=want, rows=rows):
             return _as_output(call(fn, sc), want, rows)
 
-        with np.errstate(all="ignore"), warnings.catch_warnings():
+        with np.errstate(all="ignore"), warnings.catch_warnings(), traps.trapped() as hits:
             warnings.simplefilter("ignore")
             how, value = _guard.call_limited(student, (), {}, time_limit)
         _guard.repair()  # whatever the call replaced in the library is put back
+        if hits:  # it called what the exercise asks the student to write
+            records.append(Record(st.name, case, ref, None, math.inf, False,
+                                  f"calls {hits[0]} (write it yourself)", "forbidden"))
+            continue
         if how == "timeout":
             records.append(Record(st.name, case, ref, None, math.inf, False,
                                   f"did not return within {time_limit:g} s (an endless loop?)",
@@ -437,12 +443,13 @@ def _summarise(st: SubTest, records: list[Record]) -> SubResult:
             problem += f" (and on {len(bad) - 1} more case{'s' if len(bad) > 2 else ''})"
     else:
         where, problem = worst.case.label, ""
-    return SubResult(st.name, passed, worst.error, where, st.hint, st.tol, unit, problem)
+    hint = "" if bad and bad[0].kind == "forbidden" else st.hint
+    return SubResult(st.name, passed, worst.error, where, hint, st.tol, unit, problem)
 
 
 def run(name: str, fn: Callable, reference: Callable, subtests: Sequence[SubTest],
         picture: Callable | None = None, seed: int | None = None,
-        time_limit: float = TIME_LIMIT) -> CheckResult:
+        time_limit: float = TIME_LIMIT, forbid: Sequence[str] | None = None) -> CheckResult:
     """Run ``fn`` on every sub-test's cases and judge it; never raises.
 
     ``seed`` defaults to a stable hash of ``name``, so the cases are the same
@@ -450,6 +457,8 @@ def run(name: str, fn: Callable, reference: Callable, subtests: Sequence[SubTest
     ``time_limit`` seconds is stopped and reported as an error, so an endless
     loop cannot hang a lesson (:func:`animlib.check._guard.call_limited`); the
     library's own functions are in place while it runs (``_guard.pristine``).
+    ``forbid`` names the library functions ``fn`` must not be or call (default: the public
+    name of ``reference``; see :func:`checker`).
     """
     if not callable(fn):
         return CheckResult(name, "error", [], f"expected a function, got {type(fn).__name__}")
@@ -460,13 +469,23 @@ def run(name: str, fn: Callable, reference: Callable, subtests: Sequence[SubTest
                     "the library was changed before animlib.check was imported: "
                     + ", ".join(_guard.replaced) + " (restart the kernel, import animlib.check "
                     "first, and do not assign to the library's functions)"))
-            return _run(name, fn, reference, subtests, picture, seed, time_limit)
+            try:
+                traps = _guard.Traps(forbid, reference)
+            except Exception as exc:  # our bug, not the student's
+                return CheckResult(name, "error", [], f"the checker failed: {_exc_text(exc)} "
+                                   "(a bug in animlib)")
+            same = traps.identity(fn)
+            if same:  # my_mul = quat.mul
+                return CheckResult(name, "failed", [SubResult(
+                    st.name, False, None, "", "", st.tol, st.unit or "", f"{same}") for st in
+                    subtests], _guard.forbidden_message(same), [], None)
+            return _run(name, fn, reference, subtests, picture, seed, time_limit, traps)
     except _guard.OuterAlarm:  # a grader's alarm fell due: its handler decides what follows
         _guard.deliver_outer_alarm()
         return CheckResult(name, "error", [], "stopped by an outer alarm (signal.alarm)")
 
 
-def _run(name, fn, reference, subtests, picture, seed, time_limit) -> CheckResult:
+def _run(name, fn, reference, subtests, picture, seed, time_limit, traps=None) -> CheckResult:
     if seed is None:
         seed = zlib.crc32(name.encode())
     rng = np.random.default_rng(seed)
@@ -474,7 +493,7 @@ def _run(name, fn, reference, subtests, picture, seed, time_limit) -> CheckResul
     results: list[SubResult] = []
     try:
         for st in subtests:
-            recs, bug, stop = _run_subtest(st, fn, reference, rng, time_limit)
+            recs, bug, stop = _run_subtest(st, fn, reference, rng, time_limit, traps)
             if bug:
                 return CheckResult(name, "error", results, bug, records + recs, picture)
             records += recs
@@ -488,6 +507,10 @@ def _run(name, fn, reference, subtests, picture, seed, time_limit) -> CheckResul
                            f"the checker failed: {_exc_text(exc)} (a bug in animlib)",
                            records, picture)
     kinds = [r.kind for r in records]
+    hit = next((r for r in records if r.kind == "forbidden"), None)
+    if hit is not None:
+        return CheckResult(name, "failed", results, _guard.forbidden_message(
+            hit.problem.split(" (")[0]), records, picture)
     if kinds and all(k == "not attempted" for k in kinds):
         return CheckResult(name, "not attempted", results,
                            "not attempted yet: the function raises NotImplementedError "
@@ -504,7 +527,8 @@ def _run(name, fn, reference, subtests, picture, seed, time_limit) -> CheckResul
 
 def checker(*, reference: Callable, subtests: Sequence[SubTest],
             picture: Callable | None = None, seed: int | None = None,
-            name: str | None = None, time_limit: float = TIME_LIMIT):
+            name: str | None = None, time_limit: float = TIME_LIMIT,
+            forbid: Sequence[str] | None = None):
     """Decorator: turn a documented stub into the checker ``check.<name>``.
 
     The decorated function's body is never run; its name becomes the checker's
@@ -529,6 +553,14 @@ def checker(*, reference: Callable, subtests: Sequence[SubTest],
     time_limit : float, optional
         Seconds one call of the student's function may take (default
         :data:`TIME_LIMIT`).
+    forbid : sequence of str, optional
+        What the exercise asks the student to write, so the answer must not be it or call it:
+        public names (``"animlib.quaternion.mul"``), a class (its constructor), a method
+        (``"animlib.clip.Track.sample"``), a module (everything defined in it), a constant
+        (found by name in the student's code). A call from the student's code fails the check
+        with "this exercise asks you to write it yourself: your function calls ..."; calls
+        from inside the library are let through. Default: the public name of ``reference``
+        when it is a library function, else nothing; ``()`` forbids nothing.
     """
 
     def wrap(stub: Callable) -> Callable:
@@ -540,9 +572,10 @@ def checker(*, reference: Callable, subtests: Sequence[SubTest],
 
         @functools.wraps(stub)
         def run_checker(fn: Callable) -> CheckResult:
-            return run(cname, fn, reference, subtests, picture, seed, time_limit)
+            return run(cname, fn, reference, subtests, picture, seed, time_limit, forbid)
 
         run_checker.reference = reference
+        run_checker.forbid = None if forbid is None else tuple(forbid)
         run_checker.subtests = list(subtests)
         registry[cname] = run_checker
         return run_checker

@@ -34,7 +34,7 @@ from contextlib import contextmanager
 from typing import Any, Callable
 
 __all__ = ["TimeUp", "OuterAlarm", "call_limited", "pristine", "exc_text", "student_frame",
-           "replaced"]
+           "replaced", "Traps", "ForbiddenCall", "forbidden_message", "public_name"]
 
 #: Seconds between repeated timeouts once the limit has passed.
 _REPEAT = 0.05
@@ -354,3 +354,264 @@ def repair() -> None:
     for d, k, v in _entries:
         if d.get(k, missing) is not v:
             d[k] = v
+
+
+# -- what the exercise asks the student to write -----------------------------------------------
+#
+# ``checker(forbid=...)`` names library functions the student's answer must not use. While the
+# student's function runs, each of them is a *trap*: its ``__code__`` is swapped for a stub that
+# calls a copy of the function (so every way to reach it is caught: ``quat.mul``, the defining
+# module, ``from animlib.quaternion import mul`` done before, a closure, ``np.vectorize``), and
+# records the call when the caller is the student's code. A caller in animlib (another library
+# function, the checker) is let through, and so are numpy and the standard library calling it on
+# the student's behalf: the first frame out from the call that is not numpy or the standard
+# library decides. The student's function *being* the library function is found by identity.
+
+class ForbiddenCall(Exception):
+    """Raised in the student's code where it calls a function the exercise forbids."""
+
+
+def forbidden_message(what: str) -> str:
+    """``"this exercise asks you to write it yourself: your function calls <name>"``."""
+    return f"this exercise asks you to write it yourself: your function {what}"
+
+
+def _trap(*args, **kwargs):
+    """The code every trapped library function runs (it is in the library's globals, so it
+    finds this module through ``__import__``)."""
+    return __import__("animlib.check._guard", fromlist=["_"])._trapped(args, kwargs)
+
+
+_TRAP_SRC = """
+def _make({cells}):
+    def _trap(*args, **kwargs):
+        if 0:
+            ({cells},)
+        return __import__("animlib.check._guard", fromlist=["_"])._trapped(args, kwargs)
+    return _trap
+"""
+
+
+def _trap_code(code: types.CodeType) -> types.CodeType:
+    """A fresh trap code object with as many free variables as ``code`` (``super()`` cells)."""
+    n = len(code.co_freevars)
+    if n == 0:
+        base = _trap.__code__
+    else:
+        ns: dict = {}
+        exec(compile(_TRAP_SRC.format(cells=", ".join(f"c{i}" for i in range(n))), __file__,
+                     "exec"), ns)
+        base = ns["_make"](*range(n)).__code__
+    return base.replace(co_name=code.co_name, co_firstlineno=code.co_firstlineno)
+
+
+#: id(trap code) -> (the trap code, the original's copy, the forbidden name, the Traps)
+_live: dict[int, tuple] = {}
+#: traps taken out again, for a call that was already on its way (another thread): the last few
+_retired: dict[int, tuple] = {}
+
+
+def _in_animlib(filename: str) -> bool:
+    return os.path.abspath(filename).startswith(_ANIMLIB + os.sep)
+
+
+def _called_by_student(frame) -> bool:
+    """Whether the call comes from the student's code: the first frame out from ``frame``
+    that is not numpy or the standard library is outside animlib."""
+    while frame is not None:
+        f = frame.f_code.co_filename
+        if not f.startswith("<") and _in_animlib(f):
+            return False
+        if not _is_library(f):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _trapped(args, kwargs):
+    frame = sys._getframe(1)
+    key = id(frame.f_code)
+    trap_code, clone, name, traps = _live.get(key) or _retired[key]
+    caller = frame.f_back
+    del frame
+    if traps.thread == threading.get_ident() and _called_by_student(caller):
+        traps.hits.append(name)
+        raise ForbiddenCall(forbidden_message(f"calls {name}"))
+    return clone(*args, **kwargs)
+
+
+def _targets(obj):
+    """The Python functions that trapping ``obj`` means (a class: its own ``__init__``)."""
+    if isinstance(obj, (staticmethod, classmethod)):
+        obj = obj.__func__
+    if isinstance(obj, types.MethodType):
+        obj = obj.__func__
+    if isinstance(obj, property):
+        return [f for f in (obj.fget,) if isinstance(f, types.FunctionType)]
+    if isinstance(obj, types.FunctionType):
+        return [obj]
+    if isinstance(obj, type):
+        init = vars(obj).get("__init__")
+        if isinstance(init, types.FunctionType):
+            return [init]
+        raise ValueError(f"forbid: class {obj.__qualname__} has no __init__ of its own; "
+                         "name its methods instead")
+    return []
+
+
+def _resolve_name(name: str):
+    """``"animlib.ik.ccd"`` -> the function (attributes first: a package's name shadows its
+    submodule of the same name), importing submodules only where an attribute is missing."""
+    import importlib
+
+    parts = name.split(".")
+    try:
+        obj = importlib.import_module(parts[0])
+        for i, p in enumerate(parts[1:], 2):
+            try:
+                obj = getattr(obj, p)
+            except AttributeError:
+                obj = importlib.import_module(".".join(parts[:i]))
+    except (ImportError, AttributeError):
+        raise ValueError(f"forbid: cannot find {name}") from None
+    return obj
+
+
+def public_name(obj) -> str | None:
+    """The shortest public ``module.name`` under which animlib offers ``obj``, or None
+    (a function of animlib.check, a lambda, a function from elsewhere)."""
+    refresh()
+    mod = getattr(obj, "__module__", "") or ""
+    if not _own(obj) or mod.startswith("animlib.check"):
+        return None
+    names = [(m, k) for m, snap in _snapshot.items() for k, v in snap.items()
+             if v is obj and not k.startswith("_") and not m.startswith("animlib.check")
+             and not any(p.startswith("_") for p in m.split("."))]
+
+    def rank(mk):  # exported (__all__) by a package it is defined in, then the shortest
+        m, k = mk
+        exported = k in getattr(sys.modules.get(m), "__all__", ())
+        return (not exported, not (mod + ".").startswith(m + "."), len(m), m)
+    if not names:
+        return None
+    m, k = min(names, key=rank)
+    return f"{m}.{k}"
+
+
+class Traps:
+    """The library functions one check forbids (see :func:`forbidding`)."""
+
+    def __init__(self, forbid, reference):
+        self.entries: list[tuple[str, Any]] = []  # (name, function to trap)
+        self.objects: list[tuple[str, Any]] = []  # (name, what was named): for identity
+        if forbid is None:  # the default: the reference, if it is a public library function
+            name = public_name(reference)
+            forbid = () if name is None else (name,)
+        for name in forbid:
+            obj = _resolve_name(name)
+            if isinstance(obj, types.ModuleType):  # every function and class defined there
+                members = [(f"{name}.{k}", getattr(obj, k)) for k in
+                           getattr(obj, "__all__", [k for k in dir(obj) if not k.startswith("_")])]
+                members = [(n, v) for n, v in members if isinstance(v, (type, types.FunctionType))
+                           and (getattr(v, "__module__", "") or "").startswith(obj.__name__)]
+            else:
+                members = [(name, obj)]
+            for n, v in members:
+                self.objects.append((n, v))
+                try:
+                    self.entries += [(n, f) for f in _targets(v)]
+                except ValueError:  # a class of a module without an __init__ of its own
+                    if v is obj:
+                        raise
+        self.thread = None
+        self.hits: list[str] = []
+
+    def __bool__(self) -> bool:
+        return bool(self.objects)
+
+    @property
+    def names(self) -> list[str]:
+        return [n for n, _ in self.objects]
+
+    def identity(self, fn) -> str | None:
+        """``"is <name>"`` / ``"uses <name>"`` when ``fn`` is a forbidden function (also
+        through ``functools.partial``, a bound method, ``np.vectorize``, ``__wrapped__``) or
+        its code names a forbidden constant (``curves.HERMITE_MATRIX``); else None."""
+        codes = {id(t.__code__): n for n, t in self.entries}
+        f = fn
+        for f in _unwrapped(fn):
+            for n, v in self.objects:
+                if f is v:
+                    return f"is {n}"
+            code = getattr(f, "__code__", None)
+            if code is not None and id(code) in codes:
+                return f"is {codes[id(code)]}"
+        consts = [(n, v) for n, v in self.objects if not callable(v)]
+        code = getattr(f, "__code__", None)
+        if consts and isinstance(code, types.CodeType):
+            used = _code_names(code)
+            glb = getattr(f, "__globals__", None) or {}
+            for n, v in consts:
+                if n.rsplit(".", 1)[-1] in used or any(glb.get(u) is v for u in used):
+                    return f"uses {n}"
+        return None
+
+    @contextmanager
+    def trapped(self):
+        """Inside the block every forbidden function is a trap that records (and raises
+        :class:`ForbiddenCall` at) a call from the student's code in this thread; after it,
+        each is exactly as before. Yields the list of names called."""
+        self.hits = []
+        self.thread = threading.get_ident()
+        done = []
+        try:
+            seen = set()
+            for name, fn in self.entries:
+                code = fn.__code__
+                if id(fn) in seen or id(code) in _live:  # twice, or a check inside a check
+                    continue
+                seen.add(id(fn))
+                clone = types.FunctionType(code, fn.__globals__, fn.__name__, fn.__defaults__,
+                                           fn.__closure__)
+                clone.__kwdefaults__ = fn.__kwdefaults__
+                clone.__qualname__ = fn.__qualname__
+                trap = _trap_code(code)
+                _live[id(trap)] = (trap, clone, name, self)
+                done.append((fn, code, trap))
+                fn.__code__ = trap
+            yield self.hits
+        finally:
+            for fn, code, trap in reversed(done):
+                fn.__code__ = code
+                _retired[id(trap)] = _live.pop(id(trap))
+            while len(_retired) > 64:
+                del _retired[next(iter(_retired))]
+            self.thread = None
+
+
+def _unwrapped(fn):
+    """``fn``, then what it wraps: ``partial.func``, ``__func__``, ``vectorize.pyfunc``,
+    ``__wrapped__`` (a student's object whose attributes raise simply ends the chain)."""
+    f = fn
+    for _ in range(20):
+        yield f
+        inner = None
+        for attr in ("func", "__func__", "pyfunc", "__wrapped__"):
+            try:
+                inner = getattr(f, attr, None)
+            except Exception:  # noqa: BLE001 - the student's __getattr__
+                inner = None
+            if inner is not None:
+                break
+        if inner is None or inner is f:
+            return
+        f = inner
+
+
+def _code_names(code: types.CodeType) -> set:
+    """Every global and attribute name ``code`` and the functions nested in it use."""
+    names = set(code.co_names)
+    for c in code.co_consts:
+        if isinstance(c, types.CodeType):
+            names |= _code_names(c)
+    return names

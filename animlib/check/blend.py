@@ -133,6 +133,7 @@ def _lerp_antipodal(rng):
 
 @checker(
     reference=reference_lerp_pose,
+    forbid=("animlib.blend.lerp_pose", "animlib.blend.blend_poses"),
     subtests=[
         SubTest("t = 0 and t = 1 give the poses back", _lerp_ends, _sqt_error, TOL,
                 "(1 − t)·a + t·b for each of scale, rotation, translation; at t = 0 that is a.",
@@ -188,6 +189,7 @@ def _diff_scale(rng):
 
 @checker(
     reference=reference_difference_pose,
+    forbid=("animlib.blend.difference", "animlib.blend.difference_clip"),
     subtests=[
         SubTest("a pose minus itself is the identity", _diff_self, _sqt_error, TOL,
                 "Identity rotation (1, 0, 0, 0), zero translation, unit scale.",
@@ -266,6 +268,7 @@ def _band_uneven(rng):
 
 @checker(
     reference=reference_gradient_band,
+    forbid=("animlib.blend.gradient_band_weights", "animlib.blend.BlendSpace2D"),
     subtests=[
         SubTest("one-hot at a sample's own point", _band_samples, _max_abs_weights, 1e-9,
                 "At p = p_i the projection onto every p_j − p_i is 0, so h_i = 1; every other "

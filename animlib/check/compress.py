@@ -85,6 +85,7 @@ def _qc_outside(rng):
 
 @checker(
     reference=reference_quantize_channel,
+    forbid=("animlib.compress",),
     subtests=[
         SubTest("interior samples: the exact dequantised values", _qc_interior, _qc_metric,
                 1e-9, "u = (x − lo) / (hi − lo); code = round(u · (2^bits − 1)); back: "
@@ -192,6 +193,7 @@ _S3_HINT = ("Drop i = argmax |q| (use −q if q[i] < 0); map each kept c in [−
 
 @checker(
     reference=reference_smallest_three,
+    forbid=("animlib.compress",),
     subtests=[
         SubTest("random rotations: the exact dequantised value", _s3_random, _s3_metric, 1e-9,
                 _S3_HINT),
@@ -259,6 +261,7 @@ def _fb_coarse(rng):
 
 @checker(
     reference=reference_fewest_bits,
+    forbid=("animlib.compress",),
     subtests=[
         SubTest("the fewest bits for a tolerance", _fb_interior, _fb_metric, 0,
                 "The largest error is half a step, extent / (2 (2^b − 1)); solve "

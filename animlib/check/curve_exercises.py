@@ -57,6 +57,8 @@ def _mid_picture_data(rec):
 
 @checker(
     reference=_mid_reference,
+    forbid=("animlib.curves.Hermite", "animlib.curves.hermite_basis",
+            "animlib.curves.HERMITE_MATRIX"),
     subtests=[
         SubTest("zero tangents: the middle of the chord", _mid_cases("zero"), metrics.distance,
                 TOL, "With P'0 = P'1 = 0 the segment is straight and symmetric: Q(1/2) is "
@@ -119,6 +121,7 @@ def _interval_shape(case):
 
 @checker(
     reference=_interval_reference,
+    forbid=("animlib.curves.Hermite",),
     subtests=[
         SubTest("ends: Q(t0) = P0, Q(t1) = P1", _interval_ends, metrics.distance, TOL,
                 "At t = t0 the local parameter u = (t − t0) / (t1 − t0) is 0, at t = t1 it "
@@ -179,6 +182,7 @@ def _cr_picture_data(rec):
 
 @checker(
     reference=_cr_reference,
+    forbid=("animlib.curves.CatmullRom", "animlib.curves.KochanekBartels"),
     subtests=[
         SubTest("open: interior keys (P[i+1] − P[i−1]) / 2", _cr_cases(False, "open"),
                 _rows(slice(1, -1)), TOL,
@@ -227,6 +231,7 @@ def _kbn_cases(spec, label):
 
 @checker(
     reference=_kbn_reference,
+    forbid=("animlib.curves.KochanekBartels",),
     subtests=[
         SubTest("equal intervals: the uniform tangents", _kbn_cases(
             [(1.0, 1.0, (0, 0, 0)), (2.5, 2.5, (0.3, -0.5, 0.4))], "equal"),
@@ -282,6 +287,7 @@ _ease_shape = lambda case: (len(case.data["u"]),)  # noqa: E731
 
 @checker(
     reference=_ease_reference,
+    forbid=("animlib.curves.ease_in_out", "animlib.curves.smoothstep"),
     subtests=[
         SubTest("at rest at both ends", _ease_cases([0.0, 1.0], [(1.0, 1.0), (3.0, 2.0)],
                                                     "u = 0 and 1"),
@@ -396,6 +402,8 @@ _newton_shape = lambda case: (len(case.data["s"]),)  # noqa: E731
 
 @checker(
     reference=_newton_reference,
+    forbid=("animlib.curves.ArcLengthCurve.parameter", "animlib.curves.ArcLengthCurve",
+            "animlib.curves.by_arc_length"),
     subtests=[
         SubTest("straight segment at constant speed", _newton_straight, _newton_metric, 1e-9,
                 "At constant speed t is proportional to s.", call=_newton_call,

@@ -1,6 +1,7 @@
 """Checkers for the curve exercises (lessons 03-05).
 
 * ``hermite_basis(fn)`` -- ``fn(t) -> (4,)``: F0..F3 at a float ``t``.
+* ``hermite_basis_derivative(fn)`` -- ``fn(t) -> (4,)``: F0'..F3' at a float ``t``.
 * ``kb_tangents(fn)`` -- ``fn(p_prev, p, p_next, tension, continuity, bias) -> (2, D)``:
   the Kochanek-Bartels outgoing (row 0) and incoming (row 1) tangents at ``p``.
 * ``equal_arc_length(fn)`` -- ``fn(curve, n) -> (n, D)``: ``n`` points at equal
@@ -18,7 +19,7 @@ from animlib import curves
 from . import metrics, pictures
 from ._core import Case, SubTest, checker, stack_calls
 
-__all__ = ["hermite_basis", "kb_tangents", "equal_arc_length"]
+__all__ = ["hermite_basis", "hermite_basis_derivative", "kb_tangents", "equal_arc_length"]
 
 TOL = 1e-9
 
@@ -45,7 +46,7 @@ def _cols(a, b):
     return metric
 
 
-def _basis_picture(result):
+def _basis_picture(result, derivative=0):
     recs = pictures.pick(result, 2, usable=lambda r: len(r.case.data["t"]) > 2)
     if not recs:
         return None
@@ -54,7 +55,7 @@ def _basis_picture(result):
     for ax, rec in zip(axs, recs, strict=True):
         t = rec.case.data["t"]
         fine = np.linspace(0, 1, 101)
-        ghost = curves.hermite_basis(fine)
+        ghost = curves.hermite_basis(fine, derivative)
         for k in range(4):
             ax.plot(fine, ghost[:, k], color=pictures.GHOST, lw=4, alpha=0.6,
                     label="reference" if k == 0 else None)
@@ -62,7 +63,8 @@ def _basis_picture(result):
             cols = [pictures.error_colour(float(e), TOL) for e in err]
             ax.scatter(t, rec.out[:, k], c=cols, s=18, edgecolors="k", linewidths=0.4,
                        label="yours" if k == 0 else None, zorder=2)
-            ax.annotate(f"F{k}", (fine[60], ghost[60, k]), fontsize=8, color="0.3")
+            ax.annotate(f"F{k}" + "'" * derivative, (fine[60], ghost[60, k]), fontsize=8,
+                        color="0.3")
         ax.set_title(f"{'✓' if rec.ok else '✗'} {rec.case.label}", fontsize=8,
                      color="#1a7f37" if rec.ok else "#cf222e")
         ax.set_xlabel("t", fontsize=8)
@@ -73,6 +75,8 @@ def _basis_picture(result):
 
 @checker(
     reference=curves.hermite_basis,
+    forbid=("animlib.curves.hermite_basis", "animlib.curves.HERMITE_MATRIX",
+            "animlib.curves.Hermite"),
     subtests=[
         SubTest("ends: F(0) = (1,0,0,0), F(1) = (0,1,0,0)", _basis_ends, metrics.close, TOL,
                 "The curve must start at P0 and end at P1: at t = 0 only F0 is 1, at t = 1 "
@@ -93,6 +97,40 @@ def hermite_basis(fn):
 
     The order is the lecture's: the weights of ``P0, P1, P'0, P'1`` in
     ``Q(t) = P0 F0 + P1 F1 + P'0 F2 + P'1 F3``.
+    """
+
+
+# -- hermite_basis_derivative ----------------------------------------------------
+
+
+def _basis_derivative(t):
+    return curves.hermite_basis(t, 1)
+
+
+@checker(
+    reference=_basis_derivative,
+    forbid=("animlib.curves.hermite_basis", "animlib.curves.HERMITE_MATRIX",
+            "animlib.curves.Hermite"),
+    subtests=[
+        SubTest("ends: F'(0) = (0,0,1,0), F'(1) = (0,0,0,1)", _basis_ends, metrics.close, TOL,
+                "The curve must leave P0 with the velocity P'0 and arrive at P1 with P'1: at "
+                "t = 0 only F2' is 1, at t = 1 only F3' is 1; F0' and F1' vanish at both ends.",
+                call=_basis_call, shape=lambda c: (len(c.data["t"]), 4)),
+        SubTest("F0', F1': the derivatives of the point weights", _basis_grid, _cols(0, 2), TOL,
+                "F0' = 6t² − 6t and F1' = −6t² + 6t: since F0 + F1 = 1, F0' = −F1'.",
+                call=_basis_call, shape=lambda c: (len(c.data["t"]), 4)),
+        SubTest("F2', F3': the derivatives of the tangent weights", _basis_grid, _cols(2, 4), TOL,
+                "F2' = 3t² − 4t + 1 (of F2 = t³ − 2t² + t), F3' = 3t² − 2t (of F3 = t³ − t²). "
+                "Order: P0, P1, P'0, P'1.",
+                call=_basis_call, shape=lambda c: (len(c.data["t"]), 4)),
+    ],
+    picture=lambda result: _basis_picture(result, 1),
+)
+def hermite_basis_derivative(fn):
+    """Check ``fn(t) -> array (4,)``: the derivatives ``F0', F1', F2', F3'`` at a float ``t``.
+
+    The order is the lecture's: the weights of ``P0, P1, P'0, P'1`` in
+    ``Q'(t) = P0 F0' + P1 F1' + P'0 F2' + P'1 F3'``.
     """
 
 
@@ -143,6 +181,7 @@ def _kb_picture(result):
 
 @checker(
     reference=_kb_reference,
+    forbid=("animlib.curves.KochanekBartels",),
     subtests=[
         SubTest("T = C = B = 0: Catmull-Rom", _kb_cases([(0, 0, 0)] * 3, "CR"),
                 metrics.close, TOL,
@@ -214,6 +253,7 @@ _rel_distance.unit = "× length"
 
 @checker(
     reference=_arc_reference,
+    forbid=("animlib.curves.by_arc_length", "animlib.curves.ArcLengthCurve"),
     subtests=[
         SubTest("ends and a middle point", _arc_ends, _rel_distance, 1e-4,
                 "Start at the first key, end at the last one; the points split the length "

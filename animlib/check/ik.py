@@ -143,6 +143,7 @@ def _ccd_plane(rec):
 
 @checker(
     reference=ccd_reference,
+    forbid=("animlib.ik.ccd_step", "animlib.ik.ccd"),
     subtests=[
         SubTest("turns the effector towards the target", _ccd_cases(False),
                 _ccd_effector_error, tol=TOL,
@@ -239,6 +240,8 @@ def _two_bone_picture(rec):
 
 @checker(
     reference=two_bone_2d_reference,
+    forbid=("animlib.ik.two_bone", "animlib.ik.arm7", "animlib.ik.ccd", "animlib.ik.dls",
+            "animlib.ik.fabrik"),
     subtests=[
         SubTest("reaches reachable targets", _two_bone_cases("reach"), _two_bone_error,
                 tol=TOL, hint="law of cosines: d² = l1² + l2² + 2 l1 l2 cos θ2"),

@@ -71,6 +71,7 @@ def _elbow_picture(rec):
 
 @checker(
     reference=elbow_angle_reference,
+    forbid=("animlib.ik.two_bone", "animlib.ik.arm7"),
     subtests=[
         SubTest("reachable: the hand at distance d", _elbow_cases("reach"),
                 _elbow_distance_error, tol=TOL,
@@ -175,6 +176,7 @@ _POLE_CASES = [_pole_cases("plain"), _pole_cases("beyond")]
 
 @checker(
     reference=pole_elbow_reference,
+    forbid=("animlib.ik.two_bone", "animlib.ik.arm7"),
     subtests=[
         SubTest("bone lengths |elbow − root| = l1, |target − elbow| = l2", _POLE_CASES[0],
                 _bone_length_error, tol=TOL,

@@ -69,6 +69,7 @@ def _dls_series(rec):
 
 @checker(
     reference=dls_step_reference,
+    forbid=("animlib.ik.dls",),
     subtests=[
         SubTest("the damped least-squares step", _dls_cases("general"), _dls_excess,
                 tol=1e-9, hint="Δθ = Jᵀ (J Jᵀ + λ² I)⁻¹ e: the minimiser of "
@@ -170,6 +171,7 @@ def _ccd_chain_picture(rec):
 
 @checker(
     reference=ccd_chain_reference,
+    forbid=("animlib.ik.ccd", "animlib.ik.dls", "animlib.ik.fabrik"),
     subtests=[
         SubTest("free 3D chain: reaches the target", _ccd_chain_cases("free"),
                 _ccd_chain_error, tol=1e-4,

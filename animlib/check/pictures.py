@@ -92,6 +92,13 @@ def _mark_worst(ax, rec, worst, err, x, y) -> None:
                    edgecolors="red", linewidths=2, zorder=3, label="worst")
 
 
+def _scatter_yours(ax, rec, worst, err, x, y, tol: float, size: float) -> None:
+    """The student's points at ``(x, y)``, coloured by ``err`` against ``tol``, worst ringed."""
+    cols = [error_colour(float(e), max(tol, 1e-300)) for e in err]
+    ax.scatter(x, y, c=cols, s=size, edgecolors="k", linewidths=0.4, label="yours", zorder=2)
+    _mark_worst(ax, rec, worst, err, x, y)
+
+
 def _panel_title(ax, rec) -> None:
     """✓/✗, the sub-test and the case, green or red."""
     mark = "✓" if rec.ok else "✗"
@@ -107,6 +114,25 @@ def _keep_flat_readable(ax, *ys) -> None:
         mid = float(np.round(y.mean(), 9))
         ax.set_ylim(mid - 0.05 * max(1.0, abs(mid)), mid + 0.05 * max(1.0, abs(mid)))
         ax.ticklabel_format(axis="y", useOffset=False, style="plain")
+
+
+def _panel_row(result, n: int, usable: Callable | None, height: float):
+    """The records to draw and one panel each in a row: ``(recs, worst, fig, axs)``; ``None``
+    when there is nothing to draw (the start of :func:`series` and :func:`points_2d`)."""
+    recs = pick(result, n, usable=usable)
+    if not recs:
+        return None
+    worst = result.worst
+    fig = _new_figure(3.0 * len(recs) + 0.4, height)
+    return recs, worst, fig, fig.subplots(1, len(recs), squeeze=False)[0]
+
+
+def _finish_row(fig, axs, title: str):
+    """The legend on the first panel and the title over the row (the end of both factories)."""
+    axs[0].legend(fontsize=7, loc="best")
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return fig
 
 
 def series(extract: Callable, *, xlabel: str, ylabel: str, title: str = "",
@@ -130,31 +156,23 @@ def series(extract: Callable, *, xlabel: str, ylabel: str, title: str = "",
     """
 
     def picture(result):
-        recs = pick(result, n, usable=usable)
-        if not recs:
+        row = _panel_row(result, n, usable, 2.9)
+        if row is None:
             return None
-        worst = result.worst
-        fig = _new_figure(3.0 * len(recs) + 0.4, 2.9)
-        axs = fig.subplots(1, len(recs), squeeze=False)[0]
+        recs, worst, fig, axs = row
         for ax, rec in zip(axs, recs, strict=True):
             x, y_ref, y_out = (np.asarray(a, dtype=float) for a in extract(rec))
             tol = _tol(result, rec)
             ax.plot(x, y_ref, color=GHOST, lw=5, alpha=0.6, label="reference", zorder=1)
             err = (np.abs(y_out - y_ref) if errors is None
                    else np.broadcast_to(np.asarray(errors(rec), dtype=float), x.shape))
-            cols = [error_colour(float(e), max(tol, 1e-300)) for e in err]
-            ax.scatter(x, y_out, c=cols, s=22, edgecolors="k", linewidths=0.4,
-                       label="yours", zorder=2)
-            _mark_worst(ax, rec, worst, err, x, y_out)
+            _scatter_yours(ax, rec, worst, err, x, y_out, tol, 22)
             _keep_flat_readable(ax, y_ref, y_out)
             _panel_title(ax, rec)
             ax.set_xlabel(xlabel, fontsize=8)
             ax.tick_params(labelsize=7)
         axs[0].set_ylabel(ylabel, fontsize=8)
-        axs[0].legend(fontsize=7, loc="best")
-        if title:
-            fig.suptitle(title, fontsize=9)
-        return fig
+        return _finish_row(fig, axs, title)
 
     return picture
 
@@ -167,30 +185,22 @@ def points_2d(extract: Callable, *, title: str = "", n: int = 4,
     """
 
     def picture(result):
-        recs = pick(result, n, usable=usable)
-        if not recs:
+        row = _panel_row(result, n, usable, 3.0)
+        if row is None:
             return None
-        worst = result.worst
-        fig = _new_figure(3.0 * len(recs) + 0.4, 3.0)
-        axs = fig.subplots(1, len(recs), squeeze=False)[0]
+        recs, worst, fig, axs = row
         for ax, rec in zip(axs, recs, strict=True):
             ref_xy, out_xy = (np.asarray(a, dtype=float).reshape(-1, 2) for a in extract(rec))
             tol = _tol(result, rec)
             ax.plot(ref_xy[:, 0], ref_xy[:, 1], color=GHOST, lw=5, alpha=0.6,
                     label="reference")
             err = np.linalg.norm(out_xy - ref_xy, axis=-1)
-            cols = [error_colour(float(e), max(tol, 1e-300)) for e in err]
-            ax.scatter(out_xy[:, 0], out_xy[:, 1], c=cols, s=18, edgecolors="k",
-                       linewidths=0.4, label="yours", zorder=2)
-            _mark_worst(ax, rec, worst, err, out_xy[:, 0], out_xy[:, 1])
+            _scatter_yours(ax, rec, worst, err, out_xy[:, 0], out_xy[:, 1], tol, 18)
             if equal:
                 ax.set_aspect("equal", adjustable="datalim")
             _panel_title(ax, rec)
             ax.tick_params(labelsize=7)
-        axs[0].legend(fontsize=7, loc="best")
-        if title:
-            fig.suptitle(title, fontsize=9)
-        return fig
+        return _finish_row(fig, axs, title)
 
     return picture
 

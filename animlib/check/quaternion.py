@@ -156,6 +156,7 @@ _conj_inverse.unit = "rad"
 
 @checker(
     reference=quat.conj,
+    forbid=("animlib.quaternion.conj", "animlib.quaternion.inv"),
     subtests=[
         SubTest("q* = (w, −x, −y, −z)", _conj_cases, metrics.close, TOL_ABS,
                 "Keep w and negate the vector part x, y, z; do not normalise."),
@@ -211,6 +212,7 @@ _rot_and_norm.unit = ""
 
 @checker(
     reference=quat.from_axis_angle,
+    forbid=("animlib.quaternion.from_axis_angle", "animlib.quaternion.from_rotation_vector"),
     subtests=[
         SubTest("angle 0 gives the identity", _aa_zero, metrics.rotation_angle, TOL,
                 "q = (cos(θ/2), sin(θ/2)·a): at θ = 0 that is (1, 0, 0, 0)."),
@@ -271,6 +273,9 @@ def _vector_dirs(v, case=None):
 
 @checker(
     reference=quat.rotate,
+    forbid=("animlib.quaternion.rotate", "animlib.quaternion.rotate_sandwich",
+            "animlib.quaternion.mul", "animlib.quaternion.to_matrix",
+            "animlib.dualquat.transform_point"),
     subtests=[
         SubTest("identity leaves v alone", _rot_identity, metrics.close, TOL_ABS,
                 "With q = (1, 0, 0, 0), q·(0, v)·q* = (0, v)."),
@@ -325,6 +330,7 @@ def _matrix_dirs(m, case=None):
 
 @checker(
     reference=quat.to_matrix,
+    forbid=("animlib.quaternion.to_matrix", "animlib.dualquat.to_matrix"),
     subtests=[
         SubTest("identity (and −identity) give I", _m_identity, metrics.close, TOL_ABS,
                 "The diagonal is 1 − 2(y² + z²), 1 − 2(x² + z²), 1 − 2(x² + y²)."),
@@ -467,6 +473,8 @@ _interp_picture = pictures.series(
 
 @checker(
     reference=quat.slerp,
+    forbid=("animlib.quaternion.slerp", "animlib.quaternion.exp", "animlib.quaternion.log",
+            "animlib.curves.SlerpCurve", "animlib.dualquat.sclerp"),
     subtests=[
         SubTest("endpoints t = 0 and t = 1", _endpoints, metrics.rotation_angle, TOL,
                 "slerp(p, q, 0) = p and slerp(p, q, 1) = q: the weights are "

@@ -102,6 +102,7 @@ def _m3_nonunit(rng):
 
 @checker(
     reference=rotation.from_axis_angle,
+    forbid=("animlib.rotation.from_axis_angle", "animlib.rotation.from_rotation_vector"),
     subtests=[
         SubTest("angle 0 gives I", _m3_zero, metrics.close, TOL_ABS,
                 "R = I + sin φ K + (1 − cos φ) K²: at φ = 0 only I is left."),
@@ -162,6 +163,7 @@ def _fm_half_turns(rng):
 
 @checker(
     reference=quat.from_matrix,
+    forbid=("animlib.quaternion.from_matrix", "animlib.dualquat.from_matrix"),
     subtests=[
         SubTest("identity gives (1, 0, 0, 0)", _fm_identity, metrics.rotation_angle, TOL,
                 "w = √(1 + trace) / 2 = 1 and the vector part is 0."),
@@ -230,6 +232,8 @@ def _composed_angle_ref(theta):
 
 @checker(
     reference=_composed_angle_ref,
+    forbid=("animlib.quaternion.mul", "animlib.quaternion.from_axis_angle",
+            "animlib.quaternion.angle_between"),
     subtests=[
         SubTest("θ = 0 and small θ (0.01°…1°)",
                 [_theta_grid([0.0, 0.01, 0.1, 0.5, 1.0], "small")], _abs_curve, 1e-9,
@@ -288,6 +292,7 @@ def _lerp_component(rec):
 
 @checker(
     reference=_lerp_half_ref,
+    forbid=(),
     subtests=[
         SubTest("norm |lerp(½)| for small θ (1°…10°)",
                 [_theta_grid(_LERP_GRIDS["small"], "small")], _lerp_norm, 1e-9,
@@ -375,6 +380,8 @@ _quat_close.unit = ""
 
 @checker(
     reference=_pow_ref,
+    forbid=("animlib.quaternion.exp", "animlib.quaternion.log", "animlib.quaternion.slerp",
+            "animlib.curves.SlerpCurve", "animlib.dualquat.sclerp"),
     subtests=[
         SubTest("t = 0 gives 1, t = 1 gives q", _pow_ends, _quat_close, 1e-9,
                 "q⁰ = (1, 0, 0, 0) and q¹ = q: with q = (cos α, a sin α) the power is "

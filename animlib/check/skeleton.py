@@ -35,6 +35,7 @@ from animlib.clip import Track
 from animlib.skeleton import Pose, Skeleton
 from animlib.skeleton import forward_kinematics as _fk
 
+from . import metrics
 from . import pictures
 from ._core import Case, SubTest, checker, stack_calls
 
@@ -45,7 +46,7 @@ TOL = 1e-9
 
 
 def _distance(out, ref, case=None):
-    return np.linalg.norm(np.asarray(out, float) - np.asarray(ref, float), axis=-1)
+    return metrics.distance(out, ref, case)
 
 
 _distance.unit = "m"
@@ -98,6 +99,8 @@ def _chain_picture_extract(rec):
 
 @checker(
     reference=reference_chain_fk,
+    forbid=("animlib.skeleton.forward_kinematics", "animlib.ik.chain_positions",
+            "animlib.ik.Chain.forward", "animlib.dynamics.pendulum_positions"),
     subtests=[
         SubTest("straight chain: bones laid end to end", _chain_straight, _distance, TOL,
                 "With every angle 0 the joints sit at the running sums of the lengths "
@@ -149,6 +152,7 @@ def _fk_extract(rec):
 
 @checker(
     reference=reference_forward_kinematics,
+    forbid=("animlib.skeleton.forward_kinematics",),
     subtests=[
         SubTest("order: model(parent) @ local, not local @ model(parent)", _fk_order, _max_abs,
                 TOL, "Matrices act on column vectors: a child's point goes through its own "
@@ -206,6 +210,7 @@ def _sample_extract(rec):
 
 @checker(
     reference=reference_sample_linear,
+    forbid=("animlib.clip.Track", "animlib.clip.Track.sample"),
     subtests=[
         SubTest("at the keys the keys come back", _sample_at_keys, _max_abs, TOL,
                 "At t = times[i] return values[i] exactly, also at the last key.",
@@ -267,6 +272,7 @@ def _m2l_scale(rng):
 
 @checker(
     reference=reference_model_to_local,
+    forbid=("animlib.skeleton.model_to_local",),
     subtests=[
         SubTest("the root keeps its model matrix", _m2l_root, _max_abs, 1e-8,
                 "parents[root] == −1 has no parent: L_root = F_root. (In Python model[-1] is "
@@ -328,6 +334,7 @@ def _signs_extract(rec):
 
 @checker(
     reference=reference_sign_continuity,
+    forbid=("animlib.quaternion.align_signs",),
     subtests=[
         SubTest("a single flip is undone", _signs_one, _max_abs, 1e-12,
                 "Where dot(q[f − 1], q[f]) < 0 use −q[f]; a flip persists, so every later "
@@ -408,6 +415,7 @@ def _period_picture(result):
 
 @checker(
     reference=reference_pendulum_period,
+    forbid=(),
     subtests=[
         SubTest("small swings: T ≈ 2π √(l / g)", _period_small, _relative, 1e-3,
                 "Linearise sin θ ≈ θ: θ'' = −(g/l) θ, a harmonic oscillation with ω = √(g/l); "

@@ -52,7 +52,7 @@ TOL = 1e-9
 
 
 def _vertex_distance(out, ref, case=None):
-    return np.linalg.norm(np.asarray(out, float) - np.asarray(ref, float), axis=-1)
+    return metrics.distance(out, ref, case)
 
 
 _vertex_distance.unit = "m"
@@ -167,6 +167,7 @@ def _mesh_picture(result):
 
 @checker(
     reference=sk.lbs,
+    forbid=("animlib.skinning.lbs", "animlib.skinning.lbs_matrices", "animlib.skinning.skin"),
     subtests=[
         SubTest("bind pose: identity matrices give the mesh back", _lbs_bind, _vertex_distance,
                 TOL, "With every palette matrix the identity, v' = Σ w_k v = v because the "
@@ -270,6 +271,7 @@ def _frame_dirs(d, case):
 
 @checker(
     reference=lambda dq, weights: dualquat.blend(dq, weights),
+    forbid=("animlib.dualquat.blend",),
     subtests=[
         SubTest("one influence comes back (up to sign)", _blend_one, _signed_close, 1e-9,
                 "With one weight 1 the blend is the influence itself."),
@@ -319,6 +321,7 @@ def _palette_random(rng):
 
 @checker(
     reference=lambda F, A_inv: sk.palette(F, A_inv),
+    forbid=("animlib.skinning.palette",),
     subtests=[
         SubTest("bind pose: F(j) A(j)⁻¹ is the identity", _palette_bind, metrics.close, TOL,
                 "In the bind pose F = A, so F(j) A(j)⁻¹ = I. Multiply by the inverse bind "
@@ -398,6 +401,7 @@ def _ring_past(rng):
 
 @checker(
     reference=_lbs_ring_ref,
+    forbid=(),
     subtests=[
         SubTest("small twists: the ring shrinks slowly", _ring_small, metrics.close, 1e-9,
                 "The blended matrix of the ring is ½(I + R_θ). In the plane of the ring that "
@@ -436,6 +440,7 @@ def _turn_past(rng):
 
 @checker(
     reference=_dqs_turn_ref,
+    forbid=(),
     subtests=[
         SubTest("below 180°: the ring turns by half the twist", _turn_below, _angle_diff, 1e-6,
                 "Both weights are ½: the blend is the rotation half-way between the bones, "
@@ -484,6 +489,8 @@ def _dqt_blend(rng):
 
 @checker(
     reference=lambda d, p: dualquat.transform_point(d, p),
+    forbid=("animlib.dualquat.transform_point", "animlib.dualquat.to_matrix",
+            "animlib.dualquat.to_rotation_translation"),
     subtests=[
         SubTest("rotation: R p with R from q_r", _dqt_rotation, _vertex_distance, TOL,
                 "Rotate by the real part: p' = q_r p q_r* (or its matrix R), not by its "

@@ -599,10 +599,16 @@ def _stub(*args):
 def test_checker_hermite_basis_verdicts():
     from animlib import check
 
-    assert check.hermite_basis(lambda t: curves.hermite_basis(t)).passed
+    def right(t):            # written out: calling curves.hermite_basis is refused
+        return np.array([2 * t**3 - 3 * t**2 + 1, -2 * t**3 + 3 * t**2,
+                         t**3 - 2 * t**2 + t, t**3 - t**2])
+
+    np.testing.assert_allclose(right(0.3), curves.hermite_basis(0.3), atol=1e-15)
+    assert check.hermite_basis(right).passed
+    assert check.hermite_basis(lambda t: curves.hermite_basis(t)).status == "failed"
 
     def swapped(t):          # tangent weights in the wrong order
-        return curves.hermite_basis(t)[[0, 1, 3, 2]]
+        return right(t)[[0, 1, 3, 2]]
 
     r = check.hermite_basis(swapped)
     assert r.status == "failed"
@@ -614,9 +620,19 @@ def test_checker_hermite_basis_verdicts():
 def test_checker_kb_tangents_verdicts():
     from animlib import check
 
-    def right(a, p, b, t, c, bias):
+    def library(a, p, b, t, c, bias):
         kb = curves.KochanekBartels(np.stack([a, p, b]), tension=t, continuity=c, bias=bias)
         return np.stack([kb.outgoing[1], kb.incoming[1]])
+
+    def right(a, p, b, t, c, bias):    # Kochanek & Bartels 1984, written out
+        back, fwd = p - a, b - p
+        out = (1 - t) * ((1 + c) * (1 + bias) * back + (1 - c) * (1 - bias) * fwd) / 2
+        inc = (1 - t) * ((1 - c) * (1 + bias) * back + (1 + c) * (1 - bias) * fwd) / 2
+        return np.stack([out, inc])
+
+    args = (np.array([0.0, 0]), np.array([1.0, 2]), np.array([3.0, 1]), 0.3, -0.4, 0.2)
+    np.testing.assert_allclose(right(*args), library(*args), atol=1e-12)
+    assert check.kb_tangents(library).status == "failed"        # write it yourself
 
     def catmull_rom_only(a, p, b, t, c, bias):
         return np.stack([(b - a) / 2, (b - a) / 2])
@@ -635,8 +651,16 @@ def test_checker_equal_arc_length_verdicts():
         g = curve.grid
         return curve.evaluate(np.linspace(g[0], g[-1], n))
 
+    def chord_table(curve, n):         # dense chords, then invert s(t) by interpolation
+        g = curve.grid
+        t = np.linspace(g[0], g[-1], 200_001)
+        p = curve.evaluate(t)
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        return curve.evaluate(np.interp(np.linspace(0, s[-1], n), s, t))
+
+    assert check.equal_arc_length(chord_table).passed
     r = check.equal_arc_length(lambda curve, n: curves.by_arc_length(curve).sample(n))
-    assert r.passed
+    assert r.status == "failed"                                  # write it yourself
     r = check.equal_arc_length(uniform_t)
     assert r.status == "failed"
     assert not r.subtests[1].passed

@@ -317,9 +317,15 @@ def _wrong_result(result):
 def check_picture_mul_wrong():
     """The checker's picture of a wrong Hamilton product (the factors swapped)."""
     from animlib import check
-    from animlib import quaternion as quat
 
-    return _wrong_result(check.mul(lambda p, q: quat.mul(q, p)))
+    def swapped(p, q):       # the Hamilton product written out, with the factors swapped
+        (w1, x1, y1, z1), (w2, x2, y2, z2) = np.asarray(q, float), np.asarray(p, float)
+        return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+                         w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                         w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                         w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+    return _wrong_result(check.mul(swapped))
 
 
 def check_picture_slerp_wrong():
@@ -336,11 +342,10 @@ def check_picture_slerp_wrong():
 def check_picture_hermite_wrong():
     """The checker's picture of a Hermite basis with F2 and F3 exchanged."""
     from animlib import check
-    from animlib import curves
 
-    def basis(t):
-        f = np.asarray(curves.hermite_basis(t), float)
-        return f[..., [0, 1, 3, 2]]
+    def basis(t):            # the four polynomials written out, F2 and F3 exchanged
+        return np.array([2 * t**3 - 3 * t**2 + 1, -2 * t**3 + 3 * t**2, t**3 - t**2,
+                         t**3 - 2 * t**2 + t])
 
     return _wrong_result(check.hermite_basis(basis))
 

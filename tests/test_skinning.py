@@ -355,7 +355,12 @@ def test_lbs_checker_verdicts():
     def stub(*args):
         raise NotImplementedError
 
-    assert check.lbs(sk.lbs).passed
+    def by_hand(v, j, w, pal):           # Σ_k w_k M_jk v, written out (sk.lbs itself is refused)
+        m = np.einsum("vk,vkij->vij", w, pal[j])
+        return np.einsum("vij,vj->vi", m[:, :3, :3], v) + m[:, :3, 3]
+
+    assert check.lbs(by_hand).passed
+    assert check.lbs(sk.lbs).status == "failed"           # the exercise: write it yourself
     r = check.lbs(no_translation)
     failed = {s.name for s in r.subtests if not s.passed}
     assert r.status == "failed"
@@ -381,7 +386,7 @@ def test_dqs_blend_checker_verdicts():
         s = np.where(d[:, :4] @ d[np.argmax(w), :4] < 0, -1.0, 1.0)
         return (w * s) @ d
 
-    assert check.dqs_blend(lambda d, w: dq.blend(d, w)).passed
+    assert check.dqs_blend(lambda d, w: dq.blend(d, w)).status == "failed"   # write it yourself
     assert check.dqs_blend(kavan).passed
     bad = {s.name for s in check.dqs_blend(no_alignment).subtests if not s.passed}
     assert any("hemisphere" in n for n in bad)

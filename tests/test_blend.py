@@ -452,7 +452,12 @@ def _lerp_long_way(a, b, t):
 def test_checker_lerp_pose_verdicts():
     from animlib import check
 
-    assert check.lerp_pose(lambda a, b, t: blend.lerp_pose(a, b, t)).status == "passed"
+    def by_hand(a, b, t):              # LERP, NLERP on the shorter arc (blend.lerp_pose is refused)
+        qb = b.rotation * np.where(np.sum(a.rotation * b.rotation, -1) < 0, -1.0, 1.0)[..., None]
+        return _lerp_long_way(a, Pose(b.scale, qb, b.translation), t)
+
+    assert check.lerp_pose(by_hand).status == "passed"
+    assert check.lerp_pose(lambda a, b, t: blend.lerp_pose(a, b, t)).status == "failed"
     r = check.lerp_pose(_lerp_no_normalise)
     failed = {s.name for s in r.subtests if not s.passed}
     assert r.status == "failed" and "LERP of scale and translation, NLERP of rotations" in failed
@@ -471,7 +476,12 @@ def test_checker_lerp_pose_verdicts():
 def test_checker_difference_pose_verdicts():
     from animlib import check
 
-    assert check.difference_pose(blend.difference).status == "passed"
+    def by_hand(p, r):                 # quat.mul is allowed, blend.difference is not
+        return Pose(p.scale / r.scale, quat.mul(quat.conj(r.rotation), p.rotation),
+                    p.translation - r.translation)
+
+    assert check.difference_pose(by_hand).status == "passed"
+    assert check.difference_pose(blend.difference).status == "failed"
 
     def right_product(p, r):
         return Pose(p.scale / r.scale, quat.mul(p.rotation, quat.conj(r.rotation)),

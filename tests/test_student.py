@@ -116,7 +116,11 @@ def _synthetic_notebook():
             "def my_mul(p, q):\n"
             '    """Hamilton product."""\n'
             "    # BEGIN SOLUTION\n"
-            "    return quat.mul(p, q)\n"
+            "    (w1, x1, y1, z1), (w2, x2, y2, z2) = p, q\n"
+            "    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,\n"
+            "                     w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,\n"
+            "                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,\n"
+            "                     w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])\n"
             "    # END SOLUTION",
             execution_count=2),
         new_code_cell("check.expect(check.mul(my_mul))", execution_count=3,
@@ -126,12 +130,21 @@ def _synthetic_notebook():
             "%matplotlib inline\n"
             "def my_slerp(p, q, t):\n"
             "    # BEGIN SOLUTION\n"
-            "    return quat.slerp(p, q, t)\n"
+            "    d = float(np.dot(p, q))\n"
+            "    if d < 0:\n"
+            "        q, d = -q, -d\n"
+            "    if d > 1 - 1e-12:\n"
+            "        r = (1 - t) * p + t * q\n"
+            "        return r / np.linalg.norm(r)\n"
+            "    w = np.arccos(min(d, 1.0))\n"
+            "    return (np.sin((1 - t) * w) * p + np.sin(t * w) * q) / np.sin(w)\n"
             "    # END SOLUTION\n"
             "\n"
             "def my_nlerp(p, q, t):\n"
             "    # BEGIN SOLUTION\n"
-            "    return quat.nlerp(p, q, t)\n"
+            "    q = q if np.dot(p, q) >= 0 else -q\n"
+            "    r = (1 - t) * p + t * q\n"
+            "    return r / np.linalg.norm(r)\n"
             "    # END SOLUTION"),
         new_code_cell("r = check.slerp(my_slerp)\ncheck.expect(r)"),
         new_code_cell("check.expect(check.nlerp(my_nlerp))"),
@@ -154,7 +167,7 @@ def test_strip_notebook_replaces_solutions_clears_outputs_keeps_the_rest():
             assert a.outputs == [] and a.execution_count is None
             if "SOLUTION" not in b.source:
                 assert a.source == b.source
-    assert "quat.mul" not in out.cells[2].source
+    assert "w1 * w2" not in out.cells[2].source
     assert out.cells[2].source.startswith('def my_mul(p, q):\n    """Hamilton product."""\n')
     assert out.cells[4].source.count("raise NotImplementedError") == 2
     assert out.cells[4].source.startswith("%matplotlib inline\n")
@@ -190,7 +203,7 @@ def test_write_student_copies_and_errors(tmp_path):
     bad = _synthetic_notebook()
     bad.cells[4].source = bad.cells[4].source.replace("    # END SOLUTION\n\n", "\n", 1)
     nbformat.write(bad, src / "02_bad.ipynb")
-    with pytest.raises(ValueError, match=r"02_bad.ipynb, cell 4, line 7: '# BEGIN SOLUTION' "
+    with pytest.raises(ValueError, match=r"02_bad.ipynb, cell 4, line 14: '# BEGIN SOLUTION' "
                                          r"inside the solution block opened at line 3"):
         write_student_copies(src, tmp_path / "never")
     assert not (tmp_path / "never").exists()             # nothing half-written

@@ -17,11 +17,6 @@ import numpy as np
 
 from animlib._validate import as_float_array
 
-try:  # the sparse weight-matrix product is 4-5x faster than a numpy gather loop
-    from scipy import sparse as _sparse
-except ImportError:  # pragma: no cover - scipy is optional
-    _sparse = None
-
 __all__ = [
     "WEIGHT_TOLERANCE",
     "Influences",
@@ -340,6 +335,10 @@ class Influences:
         return self._pivots
 
     def _csr(self, cols, n_cols):
+        # scipy.sparse on first use, not at import (it costs ~0.1 s); the sparse product is
+        # 4-5x faster than a numpy gather loop over the influences
+        from scipy import sparse as _sparse
+
         nv, kk = self.joints.shape
         idx = np.int32 if n_cols < 2**31 - 1 and nv * kk < 2**31 - 1 else np.int64
         return _sparse.csr_matrix(
@@ -350,7 +349,7 @@ class Influences:
         """``out[v] = Σ_k w[v, k] table[j[v, k]]`` for a per-joint table ``(J, C)``.
 
         The product of the sparse ``(V, J)`` weight matrix with the table (one
-        scipy CSR product; without scipy a loop over the K influence columns).
+        scipy CSR product, built on the first call and kept).
 
         Parameters
         ----------
@@ -366,8 +365,6 @@ class Influences:
         blend_aligned
         """
         table = np.ascontiguousarray(table, dtype=np.float64)
-        if _sparse is None:
-            return _weighted_rows(self.joints, self.weights, table)
         if self._matrix is None:
             self._matrix = self._csr(self.joints, self.n_joints)
         return np.asarray(self._matrix @ table)
@@ -403,9 +400,6 @@ class Influences:
             return self.blend(table)          # nothing to flip (the common case)
         nj = self.n_joints
         sign = np.where(dots < 0.0, -1.0, 1.0)                       # (J, J): [i, p]
-        if _sparse is None:
-            s = sign.ravel()[self.joints * nj + self.pivots[:, None]]
-            return _weighted_rows(self.joints, self.weights * s, table)
         if self._pivot_matrix is None:
             self._pivot_matrix = self._csr(self.joints * nj + self.pivots[:, None], nj * nj)
         big = (sign[:, :, None] * table[:, None, :]).reshape(nj * nj, table.shape[1])
@@ -486,14 +480,6 @@ def _unit(x):
 
 def _result(v, n):
     return v if n is None else (v, n)
-
-
-def _weighted_rows(j, w, table):
-    """``out[v] = Σ_k w[v, k] table[j[v, k]]`` without scipy: a loop over the K columns."""
-    out = w[:, 0, None] * table[j[:, 0]]
-    for k in range(1, j.shape[1]):
-        out += w[:, k, None] * table[j[:, k]]
-    return out
 
 
 def _blend_matrices(infl, p34):

@@ -13,6 +13,19 @@ from animlib import check
 from animlib import quaternion as quat
 from animlib.check import Case, CheckResult, SubTest, metrics, pictures
 
+
+@pytest.fixture(autouse=True)
+def _registry_restored():
+    """Checkers a test registers (``_test_*``) leave the registry with the test, so a test
+    that walks every checker (tests/test_check_forbid.py) never sees them, in any order."""
+    from animlib.check import _core
+
+    check.available()  # the topic modules loaded before the snapshot
+    before = dict(_core.registry)
+    yield
+    _core.registry.clear()
+    _core.registry.update(before)
+
 # -- independent, single-case answers written the way a student would --------------------
 
 

@@ -1,5 +1,5 @@
-# Conda environment for students and teachers: everything (the core, the extras lessons, dev and
-# bench of pyproject.toml):
+# Conda environment for students and teachers: everything (the core, the extras lessons, dev,
+# grade and bench of pyproject.toml):
 #   conda env create -f environment.yml && conda activate animlib && jupyter lab notebooks/00_index.ipynb
 # Keep it in step with pyproject.toml: tests/test_environment.py fails when the two drift apart
 # (same packages, same lower bounds). pyvista[jupyter] is listed as pyvista plus its jupyter extra's
@@ -27,6 +27,7 @@ dependencies:
   - nbconvert>=7
   - nbclient>=0.8
   - sympy>=1.12
+  - latex2mathml>=3.77
   # dev
   - pytest>=8
   - hypothesis>=6.90
@@ -35,6 +36,10 @@ dependencies:
   - playwright>=1.40
   - pytest-xdist>=3.5
   - setuptools>=77
+  # grade
+  - cloudpickle>=3
+  - dask>=2024.1
+  - distributed               # dask[distributed] on PyPI
   # bench
   - quaternion>=2023.0        # numpy-quaternion on PyPI
   - pytransform3d>=3.4

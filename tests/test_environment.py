@@ -12,7 +12,8 @@ REPO = Path(__file__).resolve().parents[1]
 # conda-forge names that differ from PyPI's
 CONDA_TO_PYPI = {"quaternion": "numpy-quaternion"}
 # what pyproject's extras of a dependency stand for in environment.yml
-EXTRA_PACKAGES = {("pyvista", "jupyter"): {"trame", "trame-vtk", "trame-vuetify"}}
+EXTRA_PACKAGES = {("pyvista", "jupyter"): {"trame", "trame-vtk", "trame-vuetify"},
+                  ("dask", "distributed"): {"distributed"}}
 NOT_PACKAGES = {"python", "pip", "-e ."}
 
 _REQ = re.compile(r"^\s*([A-Za-z0-9_.\-]+)\s*(\[[^\]]*\])?\s*(.*)$")

@@ -16,10 +16,23 @@ targets and are >= 10x faster per solve than ikpy, batched and one by one.
 ikpy counts chain evaluations, not iterations (scipy's least_squares does not
 report iterations); they are printed in the iterations columns for reference.
 
-Run: ``.venv/bin/python benchmarks/bench_ik.py``
+Then the chains nobody tuned on (issue 15): ``GEOMETRIES`` seeded random chains
+(:func:`animlib.ik.random_chain`: random hinge axes, link directions and lengths,
+4–8 DOF, every other one with ±60° limits) × 100 reachable targets each (forward
+kinematics of random angles within the limits), every solve from the zero pose,
+one call per target for ccd, dls and ikpy alike, all with their default options
+(tolerance 1e-4). Per geometry: success and time per target of each, and ikpy's
+time over ours (measured in the same run); the summary row pools all targets
+(success over all of them, mean time per target). Issue 15's target: ccd and dls
+>= 99.5 % and >= 15x ikpy in the summary row. The benchmark's own chain above is
+the table's first row (geometry "bench").
+
+Run: ``.venv/bin/python benchmarks/bench_ik.py`` (``--geometries N`` for fewer or
+more random chains, ``--only-random`` to skip the other tables).
 """
 from __future__ import annotations
 
+import argparse
 import time
 import warnings
 
@@ -29,6 +42,8 @@ from animlib import ik
 
 SEED = 2024
 N = 100
+GEOMETRIES = 20
+GEOMETRY_SEED = 15
 TOL = 1e-4
 AXES = "zyyzyz"
 UNIT = {"y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
@@ -55,6 +70,121 @@ def ikpy_chain():
     return Chain(links, active_links_mask=mask)
 
 
+def ikpy_of(chain: ik.Chain):
+    """The same chain for ikpy: one URDF link per hinge (origin = our offset), then the end."""
+    from ikpy.chain import Chain
+    from ikpy.link import OriginLink, URDFLink
+
+    m = chain.n_dofs
+    assert chain.n_joints == m + 1 and np.all(chain.dof_joint == np.arange(m))
+    assert np.all(chain.rest == np.eye(3)) and np.all(chain.end_offset == 0)
+    links = [OriginLink()]
+    for i in range(m):
+        links.append(URDFLink(name=f"j{i}", origin_translation=chain.offsets[i],
+                              origin_orientation=[0, 0, 0], rotation=chain.dof_axis[i],
+                              bounds=(float(chain.lower[i]), float(chain.upper[i]))))
+    links.append(URDFLink(name="end", origin_translation=chain.offsets[m],
+                          origin_orientation=[0, 0, 0], joint_type="fixed"))
+    return Chain(links, active_links_mask=[False] + [True] * m + [False])
+
+
+def geometries(n):
+    """``n`` seeded random chains: DOF 4, 5 … 8 in turn, every other one with ±60° limits."""
+    rng = np.random.default_rng(GEOMETRY_SEED)
+    out = []
+    for g in range(n):
+        limited = g % 2 == 1
+        ch = ik.random_chain(rng, 4 + (g // 2) % 5, limited=limited)
+        angles = rng.uniform(ch.lower, ch.upper, (N, ch.n_dofs))
+        out.append((f"random {g}", ch, limited, ch.forward(angles)["effector"]))
+    return out
+
+
+def one_by_one(chain, targets):
+    """ccd, dls and ikpy, one call per target from the zero pose: {name: (success, s/target,
+    restarts)}. The three run target by target, interleaved, so a change of the machine's
+    load during the run affects all three alike."""
+    kc = ikpy_of(chain)
+    z = np.zeros(chain.n_dofs + 2)
+    probe = np.linspace(-0.5, 0.5, chain.n_dofs)
+    assert np.allclose(kc.forward_kinematics(np.r_[0.0, probe, 0.0])[:3, 3],
+                       chain.forward(probe)["effector"], atol=1e-9), "ikpy chain differs"
+    zero = chain.zero()
+    spent = {"ccd": 0.0, "dls": 0.0, "ikpy": 0.0}
+    res = {"ccd": [], "dls": []}
+    ikpy_err = []
+    clock = time.perf_counter
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for t in targets:
+            for name, fn in (("ccd", ik.ccd), ("dls", ik.dls)):
+                t0 = clock()
+                r = fn(chain, t, theta=zero, tol=TOL)
+                spent[name] += clock() - t0
+                res[name].append(r)
+            t0 = clock()
+            sol = kc.inverse_kinematics(t, initial_position=z)
+            spent["ikpy"] += clock() - t0
+            ikpy_err.append(np.linalg.norm(kc.forward_kinematics(sol)[:3, 3] - t))
+    out = {}
+    for name, rs in res.items():
+        assert all(np.all(ik.limit_violation(chain, r.angles) == 0) for r in rs), name
+        ok = np.array([r.converged for r in rs])
+        assert np.all(ok == (np.array([r.error for r in rs]) <= TOL)), name
+        out[name] = (ok, spent[name] / len(targets), np.array([r.restarts for r in rs]))
+    out["ikpy"] = (np.array(ikpy_err) <= TOL, spent["ikpy"] / len(targets), None)
+    return out
+
+
+def random_table(n_geometries) -> bool:
+    """Print the random-geometry table; True if issue 15's target holds in this run."""
+    rows = [("bench", our_chain(), False, None)] + geometries(n_geometries)
+    rng = np.random.default_rng(SEED)
+    print(f"\nRandom chains (issue 15): {n_geometries} geometries (seed {GEOMETRY_SEED}) "
+          f"+ the benchmark chain, {N} reachable targets each, one call per target from "
+          f"zero, tol {TOL:g}")
+    head = (f"{'geometry':10s} {'DOF':>3s} {'limits':>6s} | {'ccd':>6s} {'dls':>6s} {'ikpy':>6s}"
+            f" | {'ms/target: ccd':>14s} {'dls':>6s} {'ikpy':>7s} | {'x ikpy: ccd':>11s}"
+            f" {'dls':>5s} | {'restarts: ccd':>13s} {'dls':>4s}")
+    print(head)
+    print("-" * len(head))
+    pooled = {"ccd": [], "dls": [], "ikpy": []}
+    times = {"ccd": [], "dls": [], "ikpy": []}
+    restarts = {"ccd": [], "dls": []}
+    for name, ch, limited, targets in rows:
+        if targets is None:
+            targets = ch.forward(rng.uniform(-np.pi, np.pi, (N, ch.n_dofs)))["effector"]
+        r = one_by_one(ch, targets)
+        for k in pooled:
+            pooled[k].append(r[k][0])
+            times[k].append(r[k][1])
+        for k in restarts:
+            restarts[k].append(r[k][2])
+        ref = r["ikpy"][1]
+        print(f"{name:10s} {ch.n_dofs:3d} {'±60°' if limited else 'none':>6s} | "
+              + " ".join(f"{100 * r[k][0].mean():5.1f}%" for k in ("ccd", "dls", "ikpy"))
+              + f" | {1e3 * r['ccd'][1]:14.3f} {1e3 * r['dls'][1]:6.3f} {1e3 * ref:7.2f} | "
+              f"{ref / r['ccd'][1]:11.1f} {ref / r['dls'][1]:5.1f} | "
+              f"{restarts['ccd'][-1].sum():13d} {restarts['dls'][-1].sum():4d}", flush=True)
+    print("-" * len(head))
+    ok = {k: np.concatenate(v).mean() for k, v in pooled.items()}
+    dt = {k: np.mean(v) for k, v in times.items()}
+    print(f"{'all':10s} {'4-8':>3s} {'mixed':>6s} | "
+          + " ".join(f"{100 * ok[k]:5.1f}%" for k in ("ccd", "dls", "ikpy"))
+          + f" | {1e3 * dt['ccd']:14.3f} {1e3 * dt['dls']:6.3f} {1e3 * dt['ikpy']:7.2f} | "
+          f"{dt['ikpy'] / dt['ccd']:11.1f} {dt['ikpy'] / dt['dls']:5.1f} | "
+          f"{sum(x.sum() for x in restarts['ccd']):13d} "
+          f"{sum(x.sum() for x in restarts['dls']):4d}")
+    met = True
+    for k in ("ccd", "dls"):
+        good = ok[k] >= 0.995 and dt["ikpy"] / dt[k] >= 15.0
+        met &= good
+        print(f"issue 15 target (>= 99.5 %, >= 15x ikpy per target) {k}: "
+              f"{'met' if good else 'NOT met'} ({100 * ok[k]:.2f} %, "
+              f"{dt['ikpy'] / dt[k]:.1f}x)")
+    return met
+
+
 def timed(fn, repeat=1):
     best = np.inf
     out = None
@@ -66,6 +196,13 @@ def timed(fn, repeat=1):
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--geometries", type=int, default=GEOMETRIES)
+    ap.add_argument("--only-random", action="store_true")
+    args = ap.parse_args()
+    if args.only_random:
+        random_table(args.geometries)
+        return
     rng = np.random.default_rng(SEED)
     chain = our_chain()
     angles = rng.uniform(-np.pi, np.pi, (N, 6))
@@ -170,6 +307,7 @@ def main() -> None:
                                   target_rotation=f["effector_rotation"][:100],
                                   swivel="min_change", theta=th[:100]))
     print(f"arm7 swivel='min_change' (360 swivel samples): {1e3 * dt / 100:.2f} ms per solve")
+    random_table(args.geometries)
 
 
 if __name__ == "__main__":

@@ -37,6 +37,11 @@ Conventions
 - The end effector is the origin of the chain's last joint plus an optional
   ``end_offset`` in that joint's frame. Solvers work in the frame of the chain's
   parent joint, so any transform above the chain (including scale) is honoured.
+- :func:`ccd` and :func:`dls` detect a stall (no progress over a few iterations:
+  a folded chain is the typical trap) and restart from a fixed sequence of start
+  poses spread over the limits; ``IKResult.restarts`` counts the restarts and
+  ``iterations`` the iterations of all attempts. :func:`random_chain` makes chains
+  no solver was tuned on (random axes, link directions and lengths).
 - Every solver returns a result dataclass built on :class:`BaseResult`
   (``error``, ``converged``, ``iterations``, ``pose``): :class:`IKResult` with the
   angles, positions and error history, or :class:`TwoBoneResult`. An unreachable
@@ -49,13 +54,14 @@ Files
 -----
 - ``chain.py`` — :class:`Hinge`, :class:`Ball`, :class:`Fixed`, :class:`Chain` (its
   forward kinematics), :func:`chain_positions`, :func:`limit_violation`,
-  :func:`project_angle`;
+  :func:`project_angle`, :func:`random_chain` (random geometry, a test subject);
 - ``result.py`` — :class:`BaseResult`, :class:`IKResult`, :class:`TwoBoneResult`;
 - ``two_bone.py`` — :func:`two_bone`; ``arm7.py`` — :func:`arm7`;
 - ``ccd.py`` — :func:`ccd`, :func:`ccd_step`; ``dls.py`` — :func:`dls`;
   ``fabrik.py`` — :func:`fabrik`;
 - ``_skeleton.py`` — the skeleton glue (a chain cut out of a pose, and back);
-  ``_kernels.py`` — small IK-specific vector kernels.
+  ``_kernels.py`` — small IK-specific vector kernels; ``_restart.py`` — stall
+  detection and the deterministic restart poses.
 
 References
 ----------
@@ -69,10 +75,17 @@ References
   formulations and damped least-squares methods", IEEE SMC 16(1), 1986.
 - L.-C. T. Wang, C. C. Chen, "A combined optimization method for solving the
   inverse kinematics problem of mechanical manipulators" (CCD), IEEE TRA 7(4), 1991.
+- S. R. Buss, J.-S. Kim, "Selectively damped least squares for inverse kinematics",
+  Journal of Graphics Tools 10(3), 2005.
+- P. Baerlocher, R. Boulic, "An inverse kinematics architecture enforcing an
+  arbitrary number of strict priority levels", The Visual Computer 20(6), 2004.
+- P. Beeson, B. Ames, "TRAC-IK: An open-source library for improved solving of
+  generic inverse kinematics", IEEE-RAS Humanoids 2015.
 """
 from .arm7 import arm7
 from .ccd import ccd, ccd_step
-from .chain import Ball, Chain, Fixed, Hinge, chain_positions, limit_violation, project_angle
+from .chain import (Ball, Chain, Fixed, Hinge, chain_positions, limit_violation, project_angle,
+                    random_chain)
 from .dls import dls
 from .fabrik import fabrik
 from .result import BaseResult, IKResult, TwoBoneResult
@@ -95,4 +108,5 @@ __all__ = [
     "chain_positions",
     "limit_violation",
     "project_angle",
+    "random_chain",
 ]

@@ -14,7 +14,7 @@ import numpy as np
 from animlib._validate import as_float_array
 from animlib.rotation import _from_axis_angle_impl, _to_euler_impl
 
-from ._kernels import _dot, _norm, _twist_angle
+from ._kernels import _cross, _dot, _norm, _twist_angle
 from .chain import Ball, Chain, Fixed, Hinge
 from .result import IKResult
 
@@ -164,8 +164,9 @@ def _setup(subject, pose, end, start, joints, end_offset, root_transform, theta,
     return subject, theta, None
 
 
-def _batch(chain, target, theta, name="target"):
-    """Targets and start angles broadcast to one leading shape (clamped into the limits)."""
+def _batch(chain, target, theta, name="target", frames=False):
+    """Targets and start angles broadcast to one leading shape (clamped into the limits);
+    with ``frames`` also the start angles' DOF frames (:meth:`Chain._frames`)."""
     t = as_float_array(target, name, trailing=(3,))
     lead = t.shape[:-1]
     if theta is None:
@@ -176,7 +177,8 @@ def _batch(chain, target, theta, name="target"):
         th = np.broadcast_to(th, lead + (chain.n_dofs,)).copy()
     t = np.broadcast_to(t, lead + (3,))
     th = np.clip(th, chain.lower, chain.upper)
-    return t, _leave_singular(chain, t, th), lead
+    th, C = _leave_singular(chain, t, th)
+    return (t, th, lead, C) if frames else (t, th, lead)
 
 
 #: The deterministic bend (radians per DOF) that moves a straight chain off its line.
@@ -184,35 +186,35 @@ _UNSTRAIGHTEN = 0.25
 
 
 def _leave_singular(chain, t, th):
-    """Start angles bent out of the singular start: a straight chain whose target lies on
-    its line (in front or behind) but is not reached. There every joint's axis sees the
-    target along the bones, so CCD's steps, the Jacobian's columns along the line and
-    FABRIK's reaching all vanish. Each DOF of those solves is turned by
-    :data:`_UNSTRAIGHTEN` (the other way where the upper limit forbids it, clamped into
-    the limits), the same for every call: the result is deterministic."""
+    """Start angles bent out of the singular start: a straight chain (its DOF pivots and
+    effector on one line) whose target lies on that line (in front or behind) but is not
+    reached. There every joint's axis sees the target along the bones, so CCD's steps,
+    the Jacobian's columns along the line and FABRIK's reaching all vanish. Each DOF of
+    those solves is turned by :data:`_UNSTRAIGHTEN` (the other way where the upper limit
+    forbids it, clamped into the limits), the same for every call: the result is
+    deterministic. Returns the angles and their DOF frames."""
     if chain.n_dofs == 0 or th.size == 0:
-        return th
-    f = chain.forward(th)
-    P = np.concatenate([f["positions"], f["effector"][..., None, :]], axis=-2)
-    d = P - P[..., :1, :]
-    reach = _norm(d).max(axis=-1)
-    if not np.any(reach > 0):
-        return th
-    ln = _norm(d[..., -1, :])
-    u = d[..., -1, :] / np.where(ln > 0, ln, 1.0)[..., None]
-
-    def off_line(x):                      # distance of x from the line through P0 along u
-        return _norm(x - np.sum(x * u[..., None, :], axis=-1, keepdims=True) * u[..., None, :])
-
-    eps = 1e-9 * np.where(reach > 0, reach, 1.0)
-    straight = (off_line(d).max(axis=-1) <= eps) & (_norm(d[..., -1, :]) > eps)
-    rel = (t - P[..., 0, :])[..., None, :]
-    singular = straight & (off_line(rel)[..., 0] <= eps) & (_norm(f["effector"] - t) > eps)
+        return th, chain._frames(th)
+    C = chain._frames(th)
+    eff = chain._effector(C)
+    P0 = C[..., 1, :3, 3]
+    d = C[..., 2:, :3, 3] - P0[..., None, :]                 # the other pivots
+    last = eff - P0
+    ln = _norm(last)
+    eps = 1e-9 * max(chain.reach, 1e-300)
+    u = last / np.where(ln > 0, ln, 1.0)[..., None]
+    straight = ln > eps
+    if d.shape[-2]:
+        straight &= _norm(_cross(d, u[..., None, :])).max(axis=-1) <= eps
+    if not np.any(straight):
+        return th, C
+    singular = straight & (_norm(_cross(t - P0, u)) <= eps) & (_norm(eff - t) > eps)
     if not np.any(singular):
-        return th
+        return th, C
     up = th + _UNSTRAIGHTEN
     bent = np.clip(np.where(up > chain.upper, th - _UNSTRAIGHTEN, up), chain.lower, chain.upper)
-    return np.where(singular[..., None], bent, th)
+    th = np.where(singular[..., None], bent, th)
+    return th, chain._frames(th)
 
 
 def _check_iter(max_iter, tol):
@@ -222,11 +224,19 @@ def _check_iter(max_iter, tol):
         raise ValueError(f"tol: expected a finite value >= 0, got {tol!r}")
 
 
+def _positions(chain, C):
+    """Joint origins (..., n, 3) and effector (..., 3) from DOF frames, as a forward dict."""
+    return {"positions": np.einsum("...nij,nj->...ni", C[..., chain._H_joint, :3, :],
+                                   chain._H[:, :, 3]),
+            "effector": chain._effector(C)}
+
+
 def _result(chain, th, t, iters, hist, tol, prob, rot_err=None, rot_tol=None, f=None,
             swivel=None):
     """The :class:`IKResult` of angles ``th`` (and the skeleton pose for a skeleton call)."""
     if f is None:
-        f = chain.forward(th)
+        # positions only (as Chain.forward, without the rotations, pivots and axes)
+        f = _positions(chain, chain._frames(th))
     err = _norm(f["effector"] - t)
     conv = err <= tol
     if rot_err is not None:

@@ -6,11 +6,15 @@ import math
 import numpy as np
 
 from ._kernels import _cross, _dot, _norm
-from ._skeleton import _batch, _check_iter, _result, _setup
-from .chain import _limit_angles, project_angle
+from ._restart import RESTARTS, WINDOW, _check_restarts, hopeless, slow, start_poses
+from ._skeleton import _batch, _check_iter, _positions, _result, _setup
+from .chain import project_angle
 from .result import IKResult
 
 __all__ = ["ccd", "ccd_step"]
+
+_OMEGAS = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
+_OMEGA_COL = np.array(_OMEGAS)[:, None]
 
 
 def ccd_step(pivot, axis, effector, target):
@@ -46,6 +50,20 @@ def ccd_step(pivot, axis, effector, target):
     scale = _dot(u, u) * _dot(w, w)
     # projections of zero length (effector or target on the axis): no turn
     return np.where(x * x + y * y > 1e-24 * scale + 1e-300, np.arctan2(y, x), 0.0)
+
+
+def _wrap_clip(x, lo, hi, full, mode):
+    """Continuous-step limit (as :func:`~animlib.ik.chain._limit_angles`): wrap the DOFs
+    without a limit (``full``), clip the others; ``mode`` "wrap" / "clip" / "mixed" says
+    whether all, none or some DOFs are ``full`` (fewer numpy calls, the same values)."""
+    if mode == "clip":
+        return np.minimum(np.maximum(x, lo), hi)
+    w = lo + np.mod(x - lo, 2.0 * np.pi)
+    return w if mode == "wrap" else np.where(full, w, np.minimum(np.maximum(x, lo), hi))
+
+
+def _limit_mode(full):
+    return "wrap" if full.all() else "clip" if not full.any() else "mixed"
 
 
 class _ArrayOps:
@@ -136,19 +154,40 @@ def _ccd_sweep(th, e, pivots, axes, target, lo, hi, full, damping, max_step, ops
     return ex, ey, ez
 
 
-def _ccd_one(chain, th, t, tol, max_iter, damping, max_step, accelerate, limits):
-    """:func:`ccd` for one target on Python floats: angles (m,), iterations, history."""
+def _ccd_one(chain, th, t, tol, max_iter, damping, max_step, accelerate, limits, restarts,
+             far, C):
+    """:func:`ccd` for one target on Python floats, from angles ``th`` with frames ``C``:
+    the best angles (m,) and their frames, iterations, history, restarts."""
     lo, hi, full = limits
+    fa = np.array(full, dtype=bool)
+    lim_a = (chain.lower, chain.upper, fa, _limit_mode(fa))
     two_pi, pi = 2.0 * math.pi, math.pi
+    m = len(lo)
+    H = chain._H_end[:, 3]
     tt = t.tolist()
     th = th.tolist()
-    C = chain._frames(np.array(th))
+    e = chain._effector(C).tolist()
     hist = []
-    omega = 1.0
-    it = 0
+    it = used = 0
+    best_err, best_th, best_C = math.inf, th, C
+    recent = []                            # this attempt's errors (stall test)
     for sweep in range(max_iter + 1):
-        e = chain._effector(C).tolist()
         err = math.sqrt((e[0] - tt[0]) ** 2 + (e[1] - tt[1]) ** 2 + (e[2] - tt[2]) ** 2)
+        if err < best_err:
+            best_err, best_th, best_C = err, th, C
+        if (used < restarts and not far and len(recent) >= WINDOW
+                and slow(err, recent[-WINDOW], tol)):
+            # stalled: no progress over the window; restart from the next start pose
+            used += 1
+            th = (start_poses(chain.lower, chain.upper, used).tolist()
+                  if used < restarts or restarts < 2 else best_th)
+            recent = []
+            C = chain._frames(np.array(th))
+            e = chain._effector(C).tolist()
+            err = math.sqrt((e[0] - tt[0]) ** 2 + (e[1] - tt[1]) ** 2 + (e[2] - tt[2]) ** 2)
+            if err < best_err:
+                best_err, best_th, best_C = err, th, C
+        recent.append(err)
         hist.append(err)
         if sweep == max_iter or not err > tol:
             break
@@ -158,28 +197,27 @@ def _ccd_one(chain, th, t, tol, max_iter, damping, max_step, accelerate, limits)
         e = _ccd_sweep(new, e, piv.tolist(), axs.tolist(), tt, lo, hi, full, damping,
                        max_step, _ScalarOps)
         if accelerate:
-            # the pattern move of the batch path, one DOF at a time
-            cand = []
-            for k in range(len(new)):
-                x = new[k] + omega * ((new[k] - th[k] + pi) % two_pi - pi)
-                cand.append(lo[k] + (x - lo[k]) % two_pi if full[k] else min(max(x, lo[k]), hi[k]))
-            Cc = chain._frames(np.array(cand))
-            ec = chain._effector(Cc).tolist()
-            dc = [a - b for a, b in zip(ec, tt, strict=True)]
-            ds = [a - b for a, b in zip(e, tt, strict=True)]
-            if (dc[0] * dc[0] + dc[1] * dc[1] + dc[2] * dc[2]
-                    < ds[0] * ds[0] + ds[1] * ds[1] + ds[2] * ds[2]):
-                th, C, omega = cand, Cc, min(2.0 * omega, 64.0)
-                continue
-            omega = 1.0
+            # the pattern move of the batch path (a line search along the sweep's change)
+            rows = np.empty((len(_OMEGAS) + 1, m))
+            rows[0] = new
+            delta = np.mod(rows[0] - np.array(th) + pi, two_pi) - pi
+            rows[1:] = _wrap_clip(rows[0] + _OMEGA_COL * delta, *lim_a)
+            Cc = chain._frames(rows)
+            E = Cc[:, -1, :3, :] @ H
+            D = E - t
+            j = int(np.argmin(np.einsum("ij,ij->i", D, D)))
+            th, C, e = rows[j].tolist(), Cc[j], E[j].tolist()
+            continue
         th = new
         C = chain._frames(np.array(th))
-    return np.array(th), it, np.array(hist)
+        e = chain._effector(C).tolist()
+    hist[-1] = best_err                    # the returned pose's error
+    return np.array(best_th), best_C, it, np.array(hist), used
 
 
 def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_offset=None,
         root_transform=None, theta=None, tol=1e-4, max_iter=200, damping=1.0,
-        max_step=None, accelerate=True) -> IKResult:
+        max_step=None, accelerate=True, restarts=None) -> IKResult:
     """Cyclic coordinate descent with per-DOF joint limits.
 
     One sweep visits the DOFs from the end effector towards the root and changes
@@ -190,6 +228,17 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
     (as :func:`ccd_step`) the angle is left as it is. Only joints distal to a DOF
     move when it turns, so one forward-kinematics pass per sweep suffices.
     Vectorised over a batch of targets; solves that have converged stop changing.
+
+    CCD can settle in a pose that is no solution (a folded chain: a DOF at 0 with
+    its neighbour at π, where every one-angle turn only makes things worse): a
+    solve that, at the rate of its last 6 sweeps, would not reach ``tol`` within
+    60 more (or did not progress at all) *stalls* and
+    restarts from the next of a fixed sequence of start poses spread over the
+    joint limits (:mod:`animlib.ik._restart`; TRAC-IK's remedy, Beeson & Ames
+    2015), up to ``restarts`` times; the last restart resumes the best pose seen
+    and runs to ``max_iter``; the best pose seen is returned. A target
+    farther than the chain's reach is not restarted (the stretched pose is the
+    answer). Every pose tried lies within the limits, exactly.
     A single target runs the same arithmetic on Python floats (numpy's fixed cost
     per call would dominate a batch of one), so one call per target gives the
     batch's iterations and angles (to rounding).
@@ -231,19 +280,38 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
     max_step : float, optional
         Largest change of one angle per step (radians).
     accelerate : bool
-        After each sweep, try a Hooke–Jeeves *pattern move* (R. Hooke, T. A.
-        Jeeves, J. ACM 8(2), 1961): a step of ω times the sweep's change (ω
-        doubling while it helps, up to 64), kept only where it lowers the error.
-        Near full extension plain CCD creeps; this cuts its long tail of sweeps
-        (on the benchmark chain the worst case from ~2000 to ~150). ``False``
-        gives the textbook CCD.
+        After each sweep, a Hooke–Jeeves *pattern move* (R. Hooke, T. A. Jeeves,
+        J. ACM 8(2), 1961) as a line search: the poses ω = 1, 2, 4 … 64 times the
+        sweep's change beyond the sweep's pose (clamped into the limits) are
+        evaluated in one forward-kinematics call and the best of them and the
+        sweep's pose is kept, so a sweep never loses what CCD gained. Near full
+        extension plain CCD creeps; this cuts its long tail of sweeps
+        (on the benchmark chain the worst case from ~2000 to ~100). ``False``
+        gives the textbook CCD (and, by default, no restarts).
+    restarts : int, optional
+        Largest number of restarts per solve after a stall (default 12, or 0 with
+        ``accelerate=False``: textbook CCD). ``max_iter`` caps the sweeps of all
+        attempts together.
 
     Returns
     -------
     IKResult
         ``angles`` (..., m), ``positions`` (..., n + 1, 3), ``error``,
-        ``iterations``, ``converged`` (...), ``history`` (iterations + 1, ...);
-        with a skeleton also ``pose`` (leading shape ``...``) and ``joints``.
+        ``iterations`` (sweeps of all attempts), ``restarts`` (...), ``converged``
+        (``error <= tol``), ``history`` (iterations + 1, ...: the error before each
+        sweep, after a restart that of the new start; the last entry is the
+        returned pose's error); with a skeleton also ``pose`` (leading shape
+        ``...``) and ``joints``.
+
+    References
+    ----------
+    - L.-C. T. Wang, C. C. Chen, "A combined optimization method for solving the
+      inverse kinematics problem of mechanical manipulators", IEEE Trans. Robotics
+      and Automation 7(4), 1991 (CCD).
+    - R. Hooke, T. A. Jeeves, "'Direct search' solution of numerical and statistical
+      problems", J. ACM 8(2), 1961 (the pattern move).
+    - P. Beeson, B. Ames, "TRAC-IK: An open-source library for improved solving of
+      generic inverse kinematics", IEEE-RAS Humanoids 2015 (restarts on a stall).
 
     See Also
     --------
@@ -261,33 +329,78 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
         raise ValueError(f"damping: expected a value in (0, 1], got {damping!r}")
     if max_step is not None and not max_step > 0:
         raise ValueError(f"max_step: expected a positive angle, got {max_step!r}")
-    t, th, lead = _batch(chain, target, theta)
+    if restarts is None:
+        restarts = RESTARTS if accelerate else 0
+    restarts = _check_restarts(restarts)
+    t, th, lead, C0 = _batch(chain, target, theta, frames=True)
     m = chain.n_dofs
     tf = t.reshape(-1, 3)
     n_solves = tf.shape[0]
     thf = th.reshape(n_solves, m)
-    err = np.zeros(n_solves)
-    iters = np.zeros(n_solves, dtype=np.int64)
-    hist = []
-    idx = np.arange(n_solves)              # the solves still running (compacted batch)
-    omega = np.ones(n_solves)
+    C0 = C0.reshape(n_solves, m + 1, 4, 4)
+    far = hopeless(chain, tf, tol)
     lo, hi = chain.lower, chain.upper
-    full = (hi - lo) >= 2.0 * np.pi - 1e-12
-    limits = (lo.tolist(), hi.tolist(), full.tolist())
+    fulla = (hi - lo) >= 2.0 * np.pi - 1e-12
+    limits = (lo.tolist(), hi.tolist(), fulla.tolist())
     if n_solves == 1:
         # one solve: the sweeps run on Python floats (numpy's fixed cost per call
         # would dominate a batch of one); the same arithmetic as the batch path
-        th1, it, hist = _ccd_one(chain, thf[0], tf[0], tol, max_iter, damping, max_step,
-                                 accelerate, limits)
-        return _result(chain, th1.reshape(lead + (m,)), t, np.reshape(it, lead),
-                       hist.reshape((-1,) + lead), tol, prob)
+        th1, C1, it, hist, used = _ccd_one(chain, thf[0], tf[0], tol, max_iter, damping,
+                                           max_step, accelerate, limits, restarts,
+                                           bool(far[0]), C0[0])
+        th2 = np.clip(th1, lo, hi)                # (a no-op: every pose tried is within)
+        f = None if not np.array_equal(th1, th2) else \
+            {k: v.reshape(lead + v.shape[1:]) for k, v in _positions(chain, C1[None]).items()}
+        res = _result(chain, th2.reshape(lead + (m,)), t, np.reshape(it, lead),
+                      hist.reshape((-1,) + lead), tol, prob, f=f)
+        res.restarts = np.reshape(used, lead)
+        return res
+    err = np.zeros(n_solves)
+    iters = np.zeros(n_solves, dtype=np.int64)
+    used = np.zeros(n_solves, dtype=np.int64)
+    age = np.zeros(n_solves, dtype=np.int64)           # sweeps of the current attempt
+    ring = np.zeros((n_solves, WINDOW))                # its last WINDOW errors
+    best_err = np.full(n_solves, np.inf)
+    best_th = thf.copy()
+    hist = []
+    idx = np.arange(n_solves)              # the solves still running (compacted batch)
     sub, tt = thf, tf
-    C = chain._frames(sub)
+    C = C0
     for sweep in range(max_iter + 1):
         e = chain._effector(C)
-        err[idx] = _norm(e - tt)
+        ea = _norm(e - tt)
+        if restarts:
+            a = age[idx]
+            stall = ((used[idx] < restarts) & ~far[idx] & (a >= WINDOW)
+                     & slow(ea, ring[idx, a % WINDOW], tol))
+            if stall.any():
+                # stalled solves: keep their best pose, restart from the next start
+                s = np.flatnonzero(stall)
+                g = idx[s]
+                better = ea[s] < best_err[g]
+                best_err[g[better]] = ea[s][better]
+                best_th[g[better]] = sub[s][better]
+                sub = sub.copy()
+                used[g] += 1
+                sub[s] = start_poses(lo, hi, used[g])
+                if restarts >= 2:               # the last restart resumes the best pose
+                    last = used[g] == restarts
+                    sub[s[last]] = best_th[g[last]]
+                age[g] = 0
+                Cs = chain._frames(sub[s])
+                C = C.copy()
+                C[s] = Cs
+                e[s] = chain._effector(Cs)
+                ea[s] = _norm(e[s] - tt[s])
+            a = age[idx]
+            ring[idx, a % WINDOW] = ea
+            age[idx] = a + 1
+        better = ea < best_err[idx]
+        best_err[idx[better]] = ea[better]
+        best_th[idx[better]] = sub[better]
+        err[idx] = ea
         hist.append(err.reshape(lead).copy())
-        keep = err[idx] > tol
+        keep = ea > tol
         if sweep == max_iter or not keep.any():
             break
         if not keep.all():
@@ -300,23 +413,25 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
         new = np.stack(th_new, axis=-1)
         e = np.stack(e, axis=-1)
         if accelerate:
-            # Hooke–Jeeves pattern move: near full extension CCD creeps in one
-            # direction; try a longer step along this sweep's change and keep it
-            # only where it lowers the error. Both poses' frames in one call.
+            # Hooke–Jeeves pattern move as a line search: near full extension CCD
+            # creeps in one direction; try longer steps ω = 1, 2, 4 … 64 along this
+            # sweep's change and keep the best pose (the sweep's own included), all
+            # candidates' frames in one call
             delta = np.mod(new - sub + np.pi, 2.0 * np.pi) - np.pi
-            w = omega[idx][:, None]
-            cand = _limit_angles(new + w * delta, lo, hi)
-            nb = new.shape[0]
-            both = chain._frames(np.concatenate([new, cand]))
-            ec = chain._effector(both[nb:])
-            better = _dot(ec - tt, ec - tt) < _dot(e - tt, e - tt)
-            sub = np.where(better[:, None], cand, new)
-            C = np.where(better[:, None, None, None], both[nb:], both[:nb])
-            omega[idx] = np.where(better, np.minimum(2.0 * omega[idx], 64.0), 1.0)
+            rows = np.empty((new.shape[0], len(_OMEGAS) + 1, m))       # (nb, 8, m)
+            rows[:, 0] = new
+            rows[:, 1:] = _wrap_clip(new[:, None, :] + _OMEGA_COL * delta[:, None, :],
+                                     lo, hi, fulla, _limit_mode(fulla))
+            Cc = chain._frames(rows)
+            D = Cc[:, :, -1, :3, :] @ chain._H_end[:, 3] - tt[:, None, :]
+            j = np.argmin(np.einsum("...j,...j->...", D, D), axis=1)
+            r = np.arange(rows.shape[0])
+            sub, C = rows[r, j], Cc[r, j]
         else:
             sub = new
             C = chain._frames(sub)
-        thf[idx] = sub
-    th = thf.reshape(lead + (m,))
-    iters = iters.reshape(lead)
-    return _result(chain, th, t, iters, hist, tol, prob)
+    hist[-1] = best_err.reshape(lead).copy()          # the returned poses' errors
+    th = np.clip(best_th, lo, hi).reshape(lead + (m,))
+    res = _result(chain, th, t, iters.reshape(lead), hist, tol, prob)
+    res.restarts = used.reshape(lead)
+    return res

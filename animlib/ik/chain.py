@@ -15,7 +15,10 @@ from animlib._validate import as_float_array
 from ._kernels import _norm
 
 __all__ = ["Hinge", "Ball", "Fixed", "Chain", "chain_positions", "limit_violation",
-           "project_angle"]
+           "project_angle", "random_chain"]
+
+
+_I4 = np.eye(4)
 
 
 @dataclass(frozen=True)
@@ -211,6 +214,7 @@ class Chain:
         s(self, "_H_end", T)
         s(self, "_axis_col", self.dof_axis[:, :, None])
         # joints without DOFs after the last DOF may carry rest rotations
+        s(self, "_reach", float(self.lengths.sum()))
         s(self, "_H_rot_identity", bool(np.all(H[:, :3, :3] == np.eye(3))
                                         and np.all(T[:3, :3] == np.eye(3))))
 
@@ -230,7 +234,7 @@ class Chain:
     @property
     def reach(self) -> float:
         """The largest distance from joint 0 to the end effector."""
-        return float(self.lengths.sum())
+        return self._reach
 
     def zero(self, *, shape=()) -> np.ndarray:
         """DOF angles of the rest pose (zero, clipped into the limits).
@@ -277,26 +281,26 @@ class Chain:
         No validation: the solvers' inner loops call this with checked angles.
         """
         m = self.n_dofs
-        if theta.ndim == 1:
-            # one pose: 2-d products (np.dot has the smallest fixed cost)
-            C = np.empty((m + 1, 4, 4))
-            C[0] = np.eye(4)
-            if m:
-                L = np.sin(theta)[:, None, None] * self._GK
-                L += self._G
-                L += (1.0 - np.cos(theta))[:, None, None] * self._GK2
-                for k in range(m):
-                    np.dot(C[k], L[k], out=C[k + 1])
-            return C
         lead = theta.shape[:-1]
         C = np.empty(lead + (m + 1, 4, 4))
-        C[..., 0, :, :] = np.eye(4)
-        if m:
-            L = np.sin(theta)[..., None, None] * self._GK          # in place: large batches
-            L += self._G
-            L += (1.0 - np.cos(theta))[..., None, None] * self._GK2
-            for k in range(m):
-                np.matmul(C[..., k, :, :], L[..., k, :, :], out=C[..., k + 1, :, :])
+        C[..., 0, :, :] = _I4
+        if not m:
+            return C
+        L = np.sin(theta)[..., None, None] * self._GK          # in place: large batches
+        L += self._G
+        L += (1.0 - np.cos(theta))[..., None, None] * self._GK2
+        if theta.size <= 32 * m:
+            # few poses: the prefix products L₀ L₁ … L_k as a Hillis–Steele scan,
+            # ⌈log₂ m⌉ batched products instead of m small ones (numpy's fixed cost
+            # per call dominates here)
+            d = 1
+            while d < m:
+                L[..., d:, :, :] = L[..., :-d, :, :] @ L[..., d:, :, :]
+                d *= 2
+            C[..., 1:, :, :] = L
+            return C
+        for k in range(m):
+            np.matmul(C[..., k, :, :], L[..., k, :, :], out=C[..., k + 1, :, :])
         return C
 
     def _effector(self, C):
@@ -425,3 +429,65 @@ def limit_violation(chain: Chain, theta) -> np.ndarray:
     """
     th = chain.check_angles(theta)
     return np.maximum(chain.lower - th, 0.0) + np.maximum(th - chain.upper, 0.0)
+
+
+def random_chain(rng, n_dof, *, limited=False, limit=np.pi / 3, lengths=(0.3, 1.5)) -> Chain:
+    """A serial chain of hinges with random geometry: a test subject no solver was tuned on.
+
+    Joint 0 sits at the base; each of the ``n_dof`` hinges turns about a random unit
+    axis (uniform on the sphere, in its rest frame) and is followed by a link of random
+    direction (uniform on the sphere) and length (uniform in ``lengths``); the last
+    joint is :class:`Fixed` and is the end effector. Rest rotations are identity.
+    Targets made by forward kinematics of angles drawn inside the limits, e.g.
+    ``chain.forward(rng.uniform(chain.lower, chain.upper, (100, n_dof)))["effector"]``,
+    are reachable by construction.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The source of randomness (seed it for a reproducible chain).
+    n_dof : int
+        Number of hinges, >= 1.
+    limited : bool
+        With limits ``[-limit, limit]`` on every hinge; otherwise ``[-π, π]`` (no limit).
+    limit : float
+        Half the range of a limited hinge (radians, in (0, π]); default 60°.
+    lengths : (float, float)
+        Range of the link lengths (the chain's units), ``0 < low <= high``.
+
+    Returns
+    -------
+    Chain
+        ``n_dof + 1`` joints, ``n_dof`` DOFs.
+
+    Raises
+    ------
+    TypeError
+        If ``rng`` is not a :class:`numpy.random.Generator`.
+    ValueError
+        On ``n_dof < 1``, a ``limit`` outside (0, π] or bad ``lengths``.
+
+    Examples
+    --------
+    >>> ch = random_chain(np.random.default_rng(1), 6, limited=True)
+    >>> ch.n_dofs, float(ch.upper[0]) == np.pi / 3
+    (6, True)
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
+    if not (isinstance(n_dof, (int, np.integer)) and n_dof >= 1):
+        raise ValueError(f"n_dof: expected an integer >= 1, got {n_dof!r}")
+    if not 0 < limit <= np.pi:
+        raise ValueError(f"limit: expected an angle in (0, π], got {limit!r}")
+    lo_len, hi_len = (float(x) for x in lengths)
+    if not 0 < lo_len <= hi_len < np.inf:
+        raise ValueError(f"lengths: expected 0 < low <= high < inf, got {lengths!r}")
+    axes = rng.normal(size=(n_dof, 3))
+    dirs = rng.normal(size=(n_dof, 3))
+    axes /= _norm(axes)[:, None]
+    dirs /= _norm(dirs)[:, None]
+    offsets = np.concatenate([np.zeros((1, 3)),
+                              dirs * rng.uniform(lo_len, hi_len, n_dof)[:, None]])
+    half = float(limit) if limited else np.pi
+    joints = [Hinge(tuple(a), -half, half) for a in axes] + [Fixed()]
+    return Chain(offsets, joints)

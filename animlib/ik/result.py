@@ -57,6 +57,10 @@ class IKResult(BaseResult):
         The skeleton joints of the chain (skeleton calls).
     swivel : ndarray, shape (...), or None
         The swivel angle φ (radians) :func:`arm7` used; ``None`` for the other solvers.
+    restarts : ndarray of int, shape (...), or None
+        :func:`ccd` and :func:`dls`: how many times each solve stalled and restarted
+        from another start pose (0: the first attempt ended it); ``iterations``
+        counts the iterations of all attempts. ``None`` for the other solvers.
     """
 
     angles: np.ndarray
@@ -66,12 +70,15 @@ class IKResult(BaseResult):
     rotation_error: np.ndarray = None
     joints: np.ndarray = None
     swivel: np.ndarray = None
+    restarts: np.ndarray = None
 
     def __repr__(self) -> str:
         e = np.asarray(self.error)
         return (f"IKResult(solves={e.size}, converged={int(np.sum(self.converged))}/{e.size}, "
                 f"max error={float(np.max(e)) if e.size else 0.0:.3g}, "
-                f"max iterations={int(np.max(self.iterations)) if e.size else 0})")
+                f"max iterations={int(np.max(self.iterations)) if e.size else 0}"
+                + ("" if self.restarts is None or not e.size
+                   else f", restarts={int(np.sum(self.restarts))}") + ")")
 
 
 @dataclass(kw_only=True)

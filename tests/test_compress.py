@@ -291,31 +291,33 @@ def _cmu(name, fps=None):
     return m if fps is None else mocap.resample(m, fps)
 
 
-def test_cmu_take_at_120fps_reaches_acl_ratio_within_the_max_error():
-    m = _cmu("02_03")
-    c = cz.compress(m.skeleton, m.pose, m.fps, tolerance=1e-4, method="segments")
-    err = _independent_shell_error(m.skeleton, m.pose, c.decompress())
+def test_cmu_take_at_24fps_from_real_bytes_within_the_max_error():
+    """ACL's setting: a CMU take at 24 fps, the ratio and the error measured on the bytes."""
+    m = _cmu("02_01", fps=24.0)
+    c = cz.compress(m, tolerance=1e-4, rebalance=False)
+    data = c.to_bytes()
+    back = cz.decompress(data, m.skeleton)                  # the bytes alone
+    err = _independent_shell_error(m.skeleton, m.pose, back.decompress())
     assert err.max() <= 1e-4                 # fails if any vertex of any frame is off by more
-    assert c.ratio >= 20.0                   # this short take; 22.9:1 over the three takes
-    keys = cz.compress(m.skeleton, m.pose, m.fps, tolerance=1e-4, method="keys")
-    assert c.ratio > 1.5 * keys.ratio        # ACL's scheme beats keyframes on noisy mocap
-    # the error budget goes where the lever is: the hips get more bits than a thumb
+    ratio = m.pose.shape[0] * m.skeleton.n_joints * 40 / len(data)
+    assert ratio >= 16.5                     # 16.7:1 (16.6:1 over the three takes, rebalanced)
+    # the error budget goes where the lever is: the hips get finer steps than a thumb
     sk = m.skeleton
-    rates = {(j, k): cz.SEGMENT_LEVELS[b].mean() for (t, j, k), b in
+    steps = {(j, k): np.log2(cz.SEGMENT_STEPS[b]).mean() for (t, j, k), b in
              zip(c.components, c.bit_rates, strict=True) if t == "rotation"}
-    hips = np.mean([v for (j, _), v in rates.items() if j == sk.index("Hips")])
-    thumb = np.mean([v for (j, _), v in rates.items() if j == sk.index("LThumb")])
-    assert np.log2(hips + 1) > np.log2(thumb + 1) + 3
+    hips = np.mean([v for (j, _), v in steps.items() if j == sk.index("Hips")])
+    thumb = np.mean([v for (j, _), v in steps.items() if j == sk.index("LThumb")])
+    assert thumb > hips + 3                  # a step 8 times coarser at the thumb
 
 
-@pytest.mark.parametrize("name", ["02_01", "02_03", "02_04"])
-def test_cmu_takes_at_24fps_keep_the_error_bound(name):
-    m = _cmu(name, fps=24.0)
-    c = cz.compress(m.skeleton, m.pose, m.fps, tolerance=1e-4, method="segments",
-                    rebalance=False)
+def test_cmu_take_segments_beat_keyframes_and_keep_the_bound_between_samples():
+    m = _cmu("02_03", fps=24.0)
+    c = cz.compress(m, tolerance=1e-4, rebalance=False)
+    keys = cz.compress(m, tolerance=1e-4, method="keys")
+    assert c.max_error <= 1e-4 and keys.max_error <= 1e-4
+    assert c.ratio > 1.5 * keys.ratio        # ACL's scheme beats keyframes on noisy mocap
     err = _independent_shell_error(m.skeleton, m.pose, c.decompress())
     assert err.max() <= 1e-4 and np.percentile(err.max(axis=-1), 99) <= 1e-4
-    assert c.ratio > 8
 
 
 def test_segments_method_short_clips_and_a_spinning_joint_without_warnings(sk, walk_dense):

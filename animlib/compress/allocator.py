@@ -119,7 +119,7 @@ class _Allocator:
         for k, v in vals.items():
             self.values[k][:] = v
 
-    def run(self, levels_of, cost, max_rounds=40, rebalance=None):
+    def run(self, levels_of, cost, max_rounds=80, rebalance=None):
         """Allocate the bit rates; ``levels_of[c]`` is component c's decoded ``(B, F)``.
 
         1. Round robin from the top rate: every component is lowered by one step per

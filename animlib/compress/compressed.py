@@ -1,14 +1,14 @@
 """The compressed clip: what is stored, its size, and its decoder.
 
-:meth:`CompressedClip.sample` is vectorised over channels and times: one
-``searchsorted`` over the keys of all channels, a Hermite segment, a
-normalisation. The clip holds its decoded values (the segment streams of the
-``"segments"`` method are decoded once, when they are built:
-:mod:`animlib.compress.entropy`).
+A ``"segments"`` clip is its byte string (:meth:`CompressedClip.to_bytes`, the format of
+:mod:`animlib.compress.container`) and the decoder built from it
+(:mod:`animlib.compress.decoder`): its size is ``len(to_bytes())``, every pose it gives is
+decoded from those bytes. A ``"keys"`` clip (the keyframe method) keeps its dequantised keys
+and samples them with one ``searchsorted`` over the keys of all channels, a Hermite segment
+and a normalisation; its size is counted from its bit layout.
 
-Sizes are counted in bits (:meth:`CompressedClip.nbytes`); the raw size is
-``frames × joints × 10 × 4`` bytes, as ACL counts it
-(:func:`~animlib.compress.raw_nbytes`).
+The raw size is ``frames × joints × 10 × 4`` bytes, as ACL counts it
+(:func:`~animlib.compress.raw_nbytes`); :attr:`CompressedClip.ratio7` counts 7 floats.
 """
 from __future__ import annotations
 
@@ -91,8 +91,15 @@ class CompressedClip:
         component)``; empty for ``"keys"``.
     bit_rates : ndarray of int, shape (len(components), n_segments)
         ``"segments"`` method: the rate index into
-        :data:`~animlib.compress.SEGMENT_LEVELS` of every component and
+        :data:`~animlib.compress.SEGMENT_STEPS` of every component and
         segment of :data:`~animlib.compress.SEGMENT_FRAMES` frames.
+    data : bytes or None
+        ``"segments"`` method: the clip's byte string (:meth:`to_bytes`; the format of
+        :mod:`animlib.compress.container`); None for the ``"keys"`` method, whose size
+        is counted from its bit layout.
+    decoder : object or None
+        The decoder built from ``data`` (:func:`~animlib.compress.decompress`): every
+        pose of a ``"segments"`` clip is decoded from its bytes.
 
     See Also
     --------
@@ -112,6 +119,8 @@ class CompressedClip:
     size_bits: int | None = None
     components: list = field(default_factory=list)
     bit_rates: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), int))
+    data: bytes | None = None
+    decoder: object = None
 
     def __post_init__(self):
         self.n_frames, self.n_joints, self.fps = int(self.n_frames), int(self.n_joints), \
@@ -128,12 +137,15 @@ class CompressedClip:
         Returns
         -------
         int
-            The stored bits rounded up to whole bytes.
+            ``len(to_bytes())`` for a ``"segments"`` clip; for a ``"keys"`` clip the
+            stored bits of its layout rounded up to whole bytes.
 
         See Also
         --------
         raw_nbytes, ratio
         """
+        if self.data is not None:
+            return len(self.data)
         if self.size_bits is not None:
             return int(np.ceil(self.size_bits / 8))
         bits = 16 * 8
@@ -158,12 +170,39 @@ class CompressedClip:
 
     @property
     def ratio(self) -> float:
-        """Raw size / compressed size."""
+        """Raw size / compressed size, raw = 10 float32 per joint per sample (ACL's count)."""
         return self.raw_nbytes() / self.nbytes()
 
     @property
+    def ratio7(self) -> float:
+        """Raw size / compressed size with raw = 7 float32 per joint per sample (rotation 4,
+        translation 3: no scale)."""
+        return 0.7 * self.raw_nbytes() / self.nbytes()
+
+    def to_bytes(self) -> bytes:
+        """The clip's byte string, which :func:`~animlib.compress.decompress` reads back.
+
+        Returns
+        -------
+        bytes
+            The format of :mod:`animlib.compress.container`; ``len`` is :meth:`nbytes`.
+
+        Raises
+        ------
+        ValueError
+            For a ``"keys"`` clip (the keyframe method has no byte format).
+        """
+        if self.data is None:
+            raise ValueError(f"method: a {self.method!r} clip has no byte format; compress "
+                             "with method='segments'")
+        return self.data
+
+    @property
     def n_keys(self) -> int:
-        """Stored samples of all animated channels."""
+        """Stored samples of all animated channels (``"segments"``: of all animated
+        components)."""
+        if self.decoder is not None:
+            return int(len(self.components) * self.n_frames)
         return int(sum(len(s.key_frames) for s in self.streams.values()))
 
     def __repr__(self):
@@ -187,6 +226,8 @@ class CompressedClip:
         --------
         decompress
         """
+        if self.decoder is not None:
+            return self.decoder.sample(t, self.fps)
         t = as_float_array(t, "t")
         f = np.clip(t * self.fps, 0.0, self.n_frames - 1).ravel()
         T, J = len(f), self.n_joints
@@ -211,6 +252,9 @@ class CompressedClip:
         --------
         sample
         """
+        if self.decoder is not None:
+            out = self.decoder.frames(np.arange(self.n_frames))
+            return Pose(out[..., :3], out[..., 3:7], out[..., 7:])
         return self.sample(np.arange(self.n_frames) / self.fps)
 
 

@@ -92,9 +92,9 @@ class Report:
 
 
 def report(items: Iterable[tuple[str, Skeleton, Pose, float]], *, tolerance: float = 1e-4,
-           shell_distance: float = SHELL_DISTANCE, method: str = "auto",
+           shell_distance: float = SHELL_DISTANCE, method: str = "segments",
            segment: int = SEGMENT_FRAMES, rebalance: bool = True, max_rounds: int = 8,
-           progress: Callable[[int, int], None] | None = None,
+           progress: Callable[[int, int], None] | None = None, workers: int = 1,
            ) -> tuple[Report, list[CompressedClip]]:
     """Compress a set of clips and report sizes and shell errors.
 
@@ -109,6 +109,8 @@ def report(items: Iterable[tuple[str, Skeleton, Pose, float]], *, tolerance: flo
     progress : callable, optional
         Called as ``progress(done, total)`` after each clip (``done`` = 1 …
         ``total``), e.g. :func:`animlib.viz.progress_bar` in a notebook.
+    workers : int
+        Processes that compress the clips (1: in this process; see :func:`compress`).
 
     Returns
     -------
@@ -124,16 +126,15 @@ def report(items: Iterable[tuple[str, Skeleton, Pose, float]], *, tolerance: flo
     compress
     """
     items = list(items)
-    rows, comp, errs = [], [], []
-    for i, (name, sk, pose, fps) in enumerate(items):
-        c = compress(sk, pose, fps, tolerance=tolerance, shell_distance=shell_distance, name=name,
-                     method=method, segment=segment, rebalance=rebalance, max_rounds=max_rounds)
-        comp.append(c)
+    comp = compress([(sk, pose, fps, name) for name, sk, pose, fps in items] if items else [],
+                    tolerance=tolerance, shell_distance=shell_distance, method=method,
+                    segment=segment, rebalance=rebalance, max_rounds=max_rounds,
+                    workers=workers, progress=progress if progress is not None else False)
+    rows, errs = [], []
+    for (name, *_), c in zip(items, comp, strict=True):
         errs.append(c.errors.ravel())
         rows.append(ReportRow(name, c.n_frames, c.raw_nbytes(), c.nbytes(), c.ratio, c.max_error,
                               c.p99_error, c.n_keys, c.method))
-        if progress is not None:
-            progress(i + 1, len(items))
     e = np.concatenate(errs) if errs else np.zeros(1)
     rep = Report(rows, sum(r.raw_bytes for r in rows), sum(r.compressed_bytes for r in rows),
                  float(e.max()), float(np.percentile(e, 99)))

@@ -1,7 +1,7 @@
 """The course-wide exercise rules (issue 13 §1), checked on the notebooks' JSON (fast, no kernel).
 
 An exercise is a code cell with ``# BEGIN SOLUTION`` … ``# END SOLUTION``. For every lesson
-01–13:
+01–14:
 
 - **graded**: at least three exercises, each introduced by a markdown cell graded
   "warm-up", "core" or "stretch", and all three grades present;
@@ -36,7 +36,7 @@ from animlib import check
 
 ROOT = Path(__file__).resolve().parents[1]
 LESSONS = sorted(p for p in (ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb")
-                 if 1 <= int(p.name[:2]) <= 13)
+                 if 1 <= int(p.name[:2]) <= 14)
 SIMILAR = 0.8                 # difflib ratio at which a function counts as a copy
 MIN_TOKENS = 8                # solutions shorter than this (normalised) are not compared
 
@@ -311,7 +311,7 @@ def _cells(path: Path):
 # -- the lessons -------------------------------------------------------------------------------
 
 def test_all_lessons_present():
-    assert [p.name[:2] for p in LESSONS] == [f"{n:02d}" for n in range(1, 14)]
+    assert [p.name[:2] for p in LESSONS] == [f"{n:02d}" for n in range(1, 15)]
 
 
 @pytest.mark.parametrize("rule", list(RULES))

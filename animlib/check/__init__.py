@@ -126,7 +126,8 @@ and compression (08–09): ``lerp_pose``, ``difference_pose``, ``quantize_channe
 ``smallest_three``, ``fewest_bits``;
 inverse kinematics (10–11): ``elbow_angle``, ``two_bone_2d``,
 ``pole_elbow``, ``ccd_update``, ``dls_step``, ``ccd_chain``; skinning (12–13):
-``lbs``, ``dqs_blend``.
+``lbs``, ``dqs_blend``; the capstone (14, in ``capstone``): ``stance_weight``,
+``pelvis_offset``, ``costliest_stage``.
 """
 from __future__ import annotations
 

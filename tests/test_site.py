@@ -146,6 +146,11 @@ def test_a_failing_lesson_names_itself(tmp_path):
     with pytest.raises(site.LessonFailed, match=r"(?s)03_broken.ipynb failed .*ZeroDivisionError"):
         site.build_site(src, tmp_path / "out")
     assert site.main([str(src), str(tmp_path / "out")]) == 1
+    # keep going: the page is written without outputs, the failure reported
+    report = site.build_site(src, tmp_path / "kg", keep_going=True)
+    assert list(report.failed) == ["03_broken.ipynb"] and report.executed == []
+    assert "ZeroDivisionError" in report.failed["03_broken.ipynb"]
+    assert (tmp_path / "kg" / "03_broken.html").is_file() and "FAILED" in str(report)
     _write(src, "03_broken.ipynb", [v4.new_code_cell("import time\ntime.sleep(30)")])
     with pytest.raises(site.LessonFailed, match=r"(?s)03_broken.ipynb failed .*Timeout"):
         site.build_site(src, tmp_path / "out", timeout=1, execute="03_broken.ipynb")
@@ -258,3 +263,295 @@ def test_command_line_executes_only_what_it_is_told(tmp_path, capsys):
     assert re.search(r"In\s*\[1\]:", (tmp_path / "out" / "02_two.html").read_text())
     assert re.search(r"In\s*\[\s*\]:", (tmp_path / "out" / "01_one.html").read_text())
     assert not re.search(r"In\s*\[1\]:", (tmp_path / "out" / "01_one.html").read_text())
+
+
+# --------------------------------------------------------------------------- formulas
+
+def test_every_formula_of_the_lessons_typesets():
+    """Each formula of every lesson's markdown converts to MathML (failures name all three)."""
+    from animlib.lessons.site import formulas
+
+    lessons = sorted(NOTEBOOKS.glob("*.ipynb"))
+    assert len(lessons) >= 14
+    errors, count = [], 0
+    for p in lessons:
+        nb = nbformat.read(p, as_version=4)
+        errors += site.notebook_formula_errors(nb, p.name)
+        count += sum(len(formulas.formulas(c.source)) for c in nb.cells
+                     if c.cell_type == "markdown")
+    assert errors == [], "\n".join(errors)
+    assert count > 500  # the lessons are full of formulas: the walk did find them
+
+
+def test_no_lesson_prose_keeps_latex_source():
+    """Rendered as the pages render it, no markdown cell of a lesson shows $…$ or \\commands.
+
+    (A formula markdown splits -- a line of it starting with "+ " becomes a list -- would.)
+    """
+    from bs4 import BeautifulSoup
+
+    from animlib.lessons.site import formulas
+
+    left = []
+    for p in sorted(NOTEBOOKS.glob("*.ipynb")):
+        for i, cell in enumerate(nbformat.read(p, as_version=4).cells):
+            if cell.cell_type != "markdown":
+                continue
+            soup = BeautifulSoup(formulas.markdown_to_html(cell.source), "html.parser")
+            for tag in soup.select("code, pre, math"):
+                tag.decompose()
+            text = soup.get_text(" ")
+            found = re.findall(r"\\[A-Za-z]+|\$[^$\s][^$]*?\$", text)
+            left += [f"{p.name} cell {i}: {f[:60]!r}" for f in found]
+    assert left == [], "\n".join(left)
+
+
+def test_formulas_become_mathml_and_other_dollars_survive():
+    from animlib.lessons.site import formulas
+
+    page = formulas.markdown_to_html(
+        "## 2. The speed $|Q'(t)|$\n\nA ticket costs $5.\n\nCode `p = \"$x$\"`, an escaped "
+        "\\$ sign and $\\tfrac12 (v + R_\\theta v)$.\n\n$$L = \\begin{pmatrix}[\\omega]_\\times "
+        "& v\\\\ 0 & 0\\end{pmatrix}$$\n\n```python\nprice = '$3'  # $y$\n```\n")
+    assert page.count("<math") == 3 and page.count('display="block"') == 1
+    assert "costs $5." in page and "<code>p = &quot;$x$&quot;</code>" in page
+    assert "escaped $ sign" in page and "'$3'" in page and "$y$" in page
+    assert "\\tfrac" not in page and "\\omega" not in page and "\\begin" not in page
+    assert "<mfrac>" in page and "&#x003C9;" in page  # ½ and ω typeset
+    # the heading keeps the anchor nbconvert gives the LaTeX source (links stay valid)
+    assert 'id="2.-The-speed-$%7CQ\'(t)%7C$"' in page
+    # raw HTML (a <summary>): its formulas too, not those in its code
+    raw = formulas.markdown_to_html("<details><summary>Why $R^{-1} Q$, not <code>$x$</code>?"
+                                    "</summary>\n\nBecause $a$.\n\n</details>")
+    assert raw.count("<math") == 2 and "<code>$x$</code>" in raw and "R^" not in raw
+    assert formulas.formulas("<summary>$b$ and $$c$$</summary>") == [("b", False), ("c", True)]
+    with pytest.raises(formulas.FormulaError, match=r"'\\nosuchcommand x'.*know \\nosuchcommand$"):
+        formulas.to_mathml("\\nosuchcommand x")
+    with pytest.raises(formulas.FormulaError, match="latex2mathml failed"):
+        formulas.to_mathml("\\frac{1}{")
+    with pytest.raises(TypeError, match="tex: expected a str"):
+        formulas.to_mathml(3)
+    nb = v4.new_notebook(cells=[v4.new_markdown_cell("ok $x$"), v4.new_code_cell("$y$"),
+                                v4.new_markdown_cell("bad $\\nosuch$ and $\\alpha$")])
+    errors = site.notebook_formula_errors(nb, "07_demo.ipynb")
+    assert len(errors) == 1 and errors[0].startswith("07_demo.ipynb cell 2: formula '\\nosuch'")
+
+
+def test_a_formula_that_cannot_be_typeset_stops_the_build(tmp_path):
+    src = tmp_path / "nbs"
+    src.mkdir()
+    _write(src, "04_four.ipynb", [v4.new_markdown_cell("# Four\n\n$\\nosuchcommand$")])
+    with pytest.raises(ValueError, match=r"04_four.ipynb cell 0: formula '\\nosuchcommand'"):
+        site.build_site(src, tmp_path / "out", execute=False)
+    assert not (tmp_path / "out").exists()
+
+
+# --------------------------------------------------------------------------- strips
+
+STRIP_VIEW = (
+    "from animlib.viz.sliders import SliderFigure\n"
+    "def ring(ax, r):\n"
+    "    ax.add_patch(__import__('matplotlib.patches').patches.Circle((0, 0), r, fill=False))\n"
+    "    ax.set(xlim=(-1.1, 1.1), ylim=(-1.1, 1.1), aspect='equal')\n"
+    "    return f'mid-ring radius <b>{r:.2f}</b>'\n"
+    "view = SliderFigure(ring, {'r': (LO, 1.0, 0.5, 0.25, 'radius')}, figsize=(1.6, 1.6),"
+    " dpi=40)\n"
+    "view")
+
+
+def _strip_lessons(folder: Path) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    _write(folder, "01_a.ipynb", [
+        v4.new_markdown_cell("# Rings\n\nThe area is $\\pi r^2$; a ring costs $5.\n\n"
+                             "$$A = \\begin{pmatrix}a & b\\\\ c & d\\end{pmatrix}$$\n\n"
+                             "<details><summary>Think about it: why $\\sqrt{A}$?</summary>\n\n"
+                             "Because.\n\n</details>"),
+        v4.new_code_cell(STRIP_VIEW.replace('LO', '0.0'))])
+    _write(folder, "02_b.ipynb", [
+        v4.new_markdown_cell("# Rings again\n\n`cost = \"$x$\"` in code"),
+        v4.new_code_cell(STRIP_VIEW.replace('LO', '0.0')),          # the same frames as 01_a
+        v4.new_code_cell(STRIP_VIEW.replace('LO', '0.25').replace('view', 'other'))])
+    return folder
+
+
+def _figures(page: str):
+    import json
+
+    from bs4 import BeautifulSoup
+
+    soup = BeautifulSoup(page, features="html.parser")
+    return soup, [(f, json.loads(f["data-frames"]), json.loads(f["data-labels"]))
+                  for f in soup.select("figure.animlib-strip")]
+
+
+@pytest.fixture(scope="module")
+def strip_sites(tmp_path_factory):
+    root = tmp_path_factory.mktemp("strips")
+    src = _strip_lessons(root / "nbs")
+    one = site.build_site(src, root / "one", workers=1)
+    return src, root, one
+
+
+def test_a_slider_view_is_published_as_a_strip(strip_sites):
+    _, root, report = strip_sites
+    out = root / "one"
+    soup, figs = _figures((out / "01_a.html").read_text())
+    assert len(figs) == 1 and report.strips == {"01_a.ipynb": 1, "02_b.ipynb": 2}
+    fig, frames, labels = figs[0]
+    # 0 … 1 on the slider's 0.25 grid: five positions, the label the live view shows at each
+    assert labels == [f"mid-ring radius <b>{r:.2f}</b>" for r in (0, 0.25, 0.5, 0.75, 1.0)]
+    assert len(frames) == 5 and len(set(frames)) == 5
+    rng = fig.select_one("input[type=range]")
+    assert (rng["min"], rng["max"], rng["value"]) == ("0", "4", "2")  # opens at r = 0.5
+    assert fig.img["src"] == frames[2] and fig.select_one("output").text == "0.50"
+    assert fig.select_one(".animlib-strip-label").decode_contents() == labels[2]
+    from PIL import Image
+
+    for f in frames:
+        with Image.open(out / f) as im:   # palettised frames of the figure's size
+            assert im.mode == "P" and im.size == (64, 64)
+    assert soup.select_one('script[src="assets/animlib-site.js"]') is not None
+    assert "label.innerHTML = labels[i]" in (out / "assets" / "animlib-site.js").read_text()
+    assert site.check_links(out) == []
+
+
+def test_strip_frames_are_shared_between_pages(strip_sites):
+    _, root, report = strip_sites
+    out = root / "one"
+    _, a = _figures((out / "01_a.html").read_text())
+    _, b = _figures((out / "02_b.html").read_text())
+    assert a[0][1] == b[0][1]                       # the same view: the same files
+    used = {f for figs in (a, b) for _, frames, _ in figs for f in frames}
+    assert sorted(p.name for p in (out / "assets").glob("*.png")) == \
+        sorted(Path(f).name for f in used)          # each frame once, nothing else
+    assert len(used) == 9 and len(b[1][1]) == 4  # 5 shared + 4 of the other view
+    assert report.assets == {Path(f).name for f in used}
+    assert report.page_bytes["01_a.html"] > (out / "01_a.html").stat().st_size
+
+
+def test_pages_load_nothing_from_elsewhere_and_formulas_are_typeset(strip_sites):
+    _, root, _ = strip_sites
+    out = root / "one"
+    for page in out.glob("*.html"):
+        text = page.read_text()
+        assert site.external_requests(text) == [], page.name
+        assert "mathjax" not in text.lower() and "require.min.js" not in text
+    soup, _ = _figures((out / "01_a.html").read_text())
+    prose = " ".join(d.get_text(" ") for d in soup.select(".jp-MarkdownOutput"))
+    assert "$" in prose and "costs $5" in prose        # a price is not a formula
+    assert "\\pi" not in prose and "r^2" not in prose and "\\begin" not in prose
+    assert "\\" not in prose and prose.count("$") == 1 and "sqrt" not in prose
+    assert len(soup.select(".jp-MarkdownOutput math")) == 3   # one in the raw <summary>
+    soup_b, _ = _figures((out / "02_b.html").read_text())
+    assert soup_b.select_one(".jp-MarkdownOutput code").text == 'cost = "$x$"'
+    assert site.external_requests('<script src="https://cdn.example/x.js"></script>'
+                                  '<style>@import "//fonts.example/f.css";</style>'
+                                  '<a href="https://example.org">a link</a>') == \
+        ["script https://cdn.example/x.js", "css //fonts.example/f.css"]
+
+
+def test_two_workers_build_the_same_site(strip_sites, capsys):
+    src, root, _ = strip_sites
+    assert site.main([str(src), str(root / "two"), "--workers", "2"]) == 0
+    err = capsys.readouterr().err
+    assert re.search(r"lessons 1/2  0[12]_[ab]\.ipynb +\d+\.\d s", err)
+    assert re.search(r"lessons 2/2  0[12]_[ab]\.ipynb", err) and "frames 9/9" in err \
+        and "pages 2/2" in err
+    one = {p.relative_to(root / "one"): p.read_bytes() for p in (root / "one").rglob("*")
+           if p.is_file()}
+    two = {p.relative_to(root / "two"): p.read_bytes() for p in (root / "two").rglob("*")
+           if p.is_file()}
+    assert sorted(one) == sorted(two)
+    assert [k for k in one if one[k] != two[k]] == []
+
+
+def _figure_view(sliders, draw=None, **kw):
+    from animlib.viz.sliders import SliderFigure
+
+    def ring(ax, **values):
+        ax.plot([0, 1], [0, sum(float(v) for v in values.values())])
+        return " ".join(f"{k}={v}" for k, v in values.items())
+
+    return SliderFigure(draw or ring, sliders, figsize=(1.0, 1.0), dpi=30, **kw)
+
+
+def test_a_view_makes_its_strip_and_is_left_as_it_was(monkeypatch):
+    import base64
+
+    import ipywidgets as widgets
+    import numpy as np
+
+    from animlib.viz.sliders import STRIP_MIME
+
+    view = _figure_view({"flag": widgets.Checkbox(value=True),
+                         "frame": widgets.IntSlider(min=0, max=100, value=37),
+                         "k": widgets.SelectionSlider(options=[("1 cm", 1), ("5 cm", 5),
+                                                               ("2 m", 200)], value=5)})
+    assert view.main == "frame"                     # the first slider (not the checkbox)
+    before, label, image = view.values, view.label.value, view.image.copy()
+    s = view.strip(20)
+    values = s["slider"]["values"]
+    assert 20 <= len(values) <= 21 and 37 in values and values[s["slider"]["index"]] == 37
+    assert values == sorted(values) and values[0] == 0 and values[-1] == 100
+    assert s["labels"][s["slider"]["index"]] == label
+    assert s["labels"][0] == "flag=True frame=0 k=5" and len(s["frames"]) == len(values)
+    assert base64.b64decode(s["frames"][0])[:4] == b"\x89PNG"
+    assert view.values == before and view.label.value == label
+    # the same picture again (constrained layout may move the axes by a pixel between draws)
+    assert view.image.shape == image.shape and np.abs(view.image.astype(int) - image).mean() < 3
+    # a selection slider: its options, their labels as the readout
+    sel = _figure_view({"k": widgets.SelectionSlider(options=[("1 cm", 1), ("5 cm", 5),
+                                                              ("2 m", 200)], value=5)}).strip()
+    assert sel["slider"]["readouts"] == ["1 cm", "5 cm", "2 m"]
+    assert sel["slider"]["values"] == [1.0, 5.0, 200.0] and sel["slider"]["index"] == 1
+    # a small integer slider gives every value; main chooses the slider
+    small = _figure_view({"a": (0.0, 1.0, 0.5, 0.5), "i": widgets.IntSlider(min=2, max=5)},
+                         main="i").strip()
+    assert small["slider"]["values"] == [2, 3, 4, 5] and small["slider"]["name"] == "i"
+    assert _figure_view({"on": widgets.Checkbox()}).strip() is None
+    with pytest.raises(ValueError, match="main: 'x' is not one of the sliders"):
+        _figure_view({"a": (0.0, 1.0, 0.5, 0.1)}, main="x")
+    with pytest.raises(ValueError, match="n: expected an integer in 2"):
+        view.strip(1)
+    # only the site builder's kernel (ANIMLIB_SITE=1) publishes strips
+    monkeypatch.delenv("ANIMLIB_SITE", raising=False)
+    assert STRIP_MIME not in view.widget._repr_mimebundle_()
+    monkeypatch.setenv("ANIMLIB_SITE", "1")
+    small_view = _figure_view({"i": widgets.IntSlider(min=0, max=2)})
+    for bundle in (small_view._repr_mimebundle_(), small_view.widget._repr_mimebundle_()):
+        assert len(bundle[STRIP_MIME]["frames"]) == 3 and "image/png" in bundle
+
+
+def test_a_strip_whose_callback_fails_raises_and_restores():
+    def draw(ax, x):
+        if x > 0.7:
+            raise RuntimeError(f"no picture at {x}")
+        ax.plot([0, x])
+        return f"x = {x:.1f}"
+
+    view = _figure_view({"x": (0.0, 1.0, 0.2, 0.1)}, draw=draw)
+    with pytest.raises(RuntimeError, match="no picture at 0.8"):
+        view.strip()
+    assert view.values == {"x": 0.2} and view.label.value == "x = 0.2"
+
+
+def test_optimised_frames_look_the_same_and_are_smaller():
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    from animlib.lessons.site import strips
+    from animlib.viz._png import encode_png
+
+    rng = np.random.default_rng(3)
+    palette = rng.integers(0, 256, (50, 3), dtype=np.uint8)  # 50 colours, in noise
+    img = palette[rng.integers(0, 50, (60, 80))]
+    raw = encode_png(img)
+    small = strips.optimise_png(raw)
+    back = np.asarray(Image.open(io.BytesIO(small)).convert("RGB"))
+    assert np.array_equal(back, img) and len(small) < len(raw)
+    with pytest.raises(ValueError, match="colors: expected 2"):
+        strips.optimise_png(raw, colors=1)
+    with pytest.raises(ValueError, match="bundle: 2 frames, 1 labels"):
+        strips.strip_figure({"labels": ["a"], "slider": {"values": [0, 1]}}, ["x", "y"])

@@ -19,7 +19,9 @@ What is where:
 - ``sliders`` — the one slider framework: ``SliderBase`` (slider specs, widgets, the update
   callback, the static picture), ``SliderView`` (a pyvista scene), ``SliderFigure`` (a
   matplotlib figure), ``make_slider``.
-- ``scene`` — showing a pyvista scene: ``backend``, ``make_plotter``, ``show``, ``screenshot``.
+- ``scene`` — showing a pyvista scene: ``backend``, ``make_plotter``, ``show``, ``screenshot``;
+  publishing it as a vtk.js scene for the static site: ``export_scene``, ``scene_bundle``,
+  ``slider_scene_bundle``, ``SCENE_MIME``.
 - ``rotations`` — 3D views of rotations (01–02): ``airplane``, ``rotated_object``,
   ``set_rotation``, ``set_axis``, ``as_matrix``, ``frames``, ``frames_mesh``,
   ``rotation_explorer``, ``interpolation_explorer``.
@@ -44,8 +46,10 @@ _EXPORTS = {
     "figures": ["frames_2d", "orthonormality_drift", "timings", "matrix_interpolation_error",
                 "angle_vs_t", "ik_chain", "ik_convergence"],
     "curve_figures": ["basis", "curve", "samples", "speed", "TCBExplorer", "tcb_explorer"],
-    "sliders": ["make_slider", "SliderBase", "SliderView", "SliderFigure"],
-    "scene": ["backend", "make_plotter", "show", "screenshot"],
+    "sliders": ["make_slider", "SliderBase", "SliderView", "SliderFigure", "STRIP_MIME",
+                "site_mode"],
+    "scene": ["backend", "make_plotter", "show", "screenshot", "export_scene", "scene_bundle",
+              "slider_scene_bundle", "SCENE_MIME"],
     "rotations": ["airplane", "as_matrix", "rotated_object", "set_axis", "set_rotation",
                   "frames", "frames_mesh", "rotation_explorer", "interpolation_explorer"],
     "skeletons": ["skeleton_mesh", "skeleton_scene", "set_skeleton_pose", "joint_explorer",

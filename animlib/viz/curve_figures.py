@@ -215,7 +215,7 @@ class TCBExplorer(SliderFigure):
             "bias": widgets.FloatSlider(description="bias", **opts),
         }
         self._loading = False
-        super().__init__(self._draw_tcb, sliders, figsize=figsize, dpi=dpi)
+        super().__init__(self._draw_tcb, sliders, figsize=figsize, dpi=dpi, main="tension")
 
     def _on_change(self, change=None):
         if self._hold or self._loading:

@@ -306,7 +306,7 @@ def rotation_explorer(axis=(0.0, 0.0, 1.0), angle: float = np.pi / 3, *,
         w, qx, qy, qz = q
         return f"q = ({w:.3f}, {qx:.3f}, {qy:.3f}, {qz:.3f})"
 
-    return SliderView(p, update, sliders, jupyter_backend=jupyter_backend)
+    return SliderView(p, update, sliders, jupyter_backend=jupyter_backend, main="degrees")
 
 
 def interpolation_explorer(q0, q1, *, methods=("slerp", "nlerp"), shortest: bool = True,

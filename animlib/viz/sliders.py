@@ -13,12 +13,22 @@ widgets).  Two renderers sit on top:
   trame backend the picture is the interactive trame view itself;
 * :class:`SliderFigure` -- a matplotlib figure, ``draw(ax, **values)`` into a
   cleared axes (Agg, not pyplot: nothing leaks into the cell's other outputs).
+
+Site mode (``ANIMLIB_SITE=1`` in the kernel's environment, set by the site builder
+:mod:`animlib.lessons.site`): a displayed view adds to its MIME bundle a *strip*
+(:data:`STRIP_MIME`, :meth:`SliderBase.strip`): the picture and the label at
+~24 values of its main slider, which the published page scrubs with a range input
+and no kernel.  A :class:`SliderView` also offers ``viz.scene.slider_scene_bundle``
+(when that exists) the chance to add a vtk.js scene (``SCENE_MIME``); the strip is
+published in any case as the fallback.
 """
 from __future__ import annotations
 
 import asyncio
 import contextlib
 import io
+import numbers
+import os
 import threading
 from typing import Callable, Mapping
 
@@ -26,7 +36,91 @@ import numpy as np
 
 from ._png import encode_png
 
-__all__ = ["make_slider", "SliderBase", "SliderView", "SliderFigure"]
+__all__ = ["make_slider", "SliderBase", "SliderView", "SliderFigure", "STRIP_MIME",
+           "site_mode"]
+
+#: The MIME type of a published strip (see :meth:`SliderBase.strip`).
+STRIP_MIME = "application/vnd.animlib.strip+json"
+
+
+def site_mode() -> bool:
+    """True when the kernel runs for the site builder (``ANIMLIB_SITE=1``)."""
+    return os.environ.get("ANIMLIB_SITE", "").strip().lower() in ("1", "true", "yes", "on")
+
+
+def _is_range(w) -> bool:
+    """A widget a strip can run over: a numeric slider or a selection slider."""
+    if hasattr(w, "options") and hasattr(w, "index"):
+        return len(w.options) > 0
+    return all(hasattr(w, a) for a in ("min", "max", "value")) \
+        and isinstance(w.value, numbers.Real) and not isinstance(w.value, bool)
+
+
+def _strip_values(w, n: int) -> tuple[list, list[float], list[str], int]:
+    """``(values, numbers, readouts, index)`` of ``n`` (about) positions of the slider ``w``.
+
+    The current value is always one of them (``values[index]``), so the page opens
+    on the picture the notebook showed.  Integer sliders with at most ``n`` values
+    give them all; selection sliders their options (evenly thinned).
+    """
+    if hasattr(w, "options") and hasattr(w, "index"):        # SelectionSlider and kin
+        labels = [str(x) for x in w._options_labels]
+        count = len(labels)
+        keep = np.unique(np.round(np.linspace(0, count - 1, min(n, count))).astype(int))
+        keep = np.union1d(keep, [w.index]).astype(int)
+        values = [w._options_values[i] for i in keep]
+        nums = [float(v) if isinstance(v, numbers.Real) and not isinstance(v, bool)
+                else float(i) for v, i in zip(values, keep, strict=True)]
+        return values, nums, [labels[i] for i in keep], int(np.searchsorted(keep, w.index))
+    lo, hi, cur = w.min, w.max, w.value
+    fmt = getattr(w, "readout_format", "") or ""
+    if isinstance(cur, numbers.Integral):
+        if hi - lo + 1 <= n:
+            grid = np.arange(lo, hi + 1)
+        else:
+            grid = np.unique(np.round(np.linspace(lo, hi, n)).astype(int))
+        grid = np.union1d(grid, [cur]).astype(int)
+        values = [int(v) for v in grid]
+    else:
+        grid = np.linspace(float(lo), float(hi), n)
+        step = float(getattr(w, "step", 0) or 0)
+        if step > 0:                                         # on the slider's own grid
+            grid = np.clip(lo + np.round((grid - lo) / step) * step, lo, hi)
+        grid = np.unique(np.round(np.append(grid, float(cur)), 12))
+        if hasattr(w, "base"):                               # FloatLogSlider: exponents
+            grid = np.unique(np.append(float(w.base) ** np.linspace(lo, hi, n), float(cur)))
+        values = [float(v) for v in grid]
+    index = int(np.argmin(np.abs(np.asarray(values, float) - float(cur))))
+    try:
+        readouts = [format(v, fmt) for v in values] if fmt else [str(v) for v in values]
+    except (ValueError, TypeError):
+        readouts = [str(v) for v in values]
+    return values, [float(v) for v in values], readouts, index
+
+
+_BOX = None
+
+
+def _box_class():
+    """``ipywidgets.VBox`` whose display carries its view's site bundles (``view.widget``)."""
+    global _BOX
+    if _BOX is None:
+        import ipywidgets as widgets
+
+        class ViewBox(widgets.VBox):
+            """The view's box; in site mode its display adds the strip and the PNG."""
+
+            def _repr_mimebundle_(self, **kwargs):
+                bundle = dict(super()._repr_mimebundle_(**kwargs) or {})
+                view = getattr(self, "_animlib_view", None)
+                if view is not None and site_mode():
+                    bundle.setdefault("text/plain", view._plain())
+                    bundle["image/png"] = encode_png(view.image)
+                    bundle.update(view._site_bundles())
+                return bundle
+
+        _BOX = ViewBox
+    return _BOX
 
 
 def make_slider(name: str, spec):
@@ -79,6 +173,9 @@ class SliderBase:
         The time (s) of each frame, for views that play frames.
     state : dict, optional
         The dict the callback fills (shared with the caller); default a new one.
+    main : str, optional
+        The slider a published strip runs over (:meth:`strip`); default the
+        ``play`` slider, else the first numeric or selection slider.
 
     Attributes
     ----------
@@ -99,6 +196,8 @@ class SliderBase:
     state : dict
         What the view computed last, by name (documented by the function that
         builds the view, e.g. ``state["model"]``).
+    main : str or None
+        The slider of the published strip (``None``: no slider a strip can run over).
 
     Notes
     -----
@@ -120,16 +219,24 @@ class SliderBase:
 
     #: Lay the sliders out in a wrapping row (figures) instead of a column (3D views).
     _row = False
+    #: Positions of the main slider in a published strip (:meth:`strip`).
+    strip_frames = 24
 
     def __init__(self, update: Callable[..., str | None], sliders: Mapping, *,
                  play: str | None = None, interval: int = 100, times=None,
-                 state: dict | None = None):
+                 state: dict | None = None, main: str | None = None):
         import ipywidgets as widgets
 
         self._update = update
         self.sliders = {k: make_slider(k, v) for k, v in sliders.items()}
         if play is not None and play not in self.sliders:
             raise ValueError(f"play: {play!r} is not one of the sliders {list(self.sliders)}")
+        if main is not None and main not in self.sliders:
+            raise ValueError(f"main: {main!r} is not one of the sliders {list(self.sliders)}")
+        if main is None:
+            ranged = [k for k, w in self.sliders.items() if _is_range(w)]
+            main = play if play is not None else (ranged[0] if ranged else None)
+        self.main = main
         self.label = widgets.HTML()
         self.image = np.zeros((1, 1, 3), np.uint8)
         self.times = None if times is None else np.asarray(times, dtype=float)
@@ -165,7 +272,8 @@ class SliderBase:
                                      interval=int(interval), description="play")
             widgets.jslink((self.play, "value"), (s, "value"))
             controls.insert(0, self.play)
-        self.widget = widgets.VBox([*controls, self.label, self.picture])
+        self.widget = _box_class()([*controls, self.label, self.picture])
+        self.widget._animlib_view = self
 
     # -- the renderer's part -------------------------------------------------
     def _call_update(self, values: dict):
@@ -258,11 +366,74 @@ class SliderBase:
             self._hold = False
         return self.redraw()
 
+    def strip(self, n: int | None = None) -> dict | None:
+        """The picture and the label at ``n`` positions of the main slider: a published strip.
+
+        Each position is set as a person would (:meth:`set`), so the frames and
+        labels are exactly what the live view shows there; the sliders are put
+        back afterwards (the view and :attr:`state` are as before).
+
+        Parameters
+        ----------
+        n : int, optional
+            About how many positions (default :attr:`strip_frames`, 2 … 200);
+            integer sliders with fewer values give them all, the current value is
+            always one of them.
+
+        Returns
+        -------
+        dict or None
+            The :data:`STRIP_MIME` bundle ``{"frames": [PNG base64, ...], "labels":
+            [HTML str, ...], "slider": {"name", "values": [float, ...], "readouts":
+            [str, ...], "index": int}, "alt": str}`` (``index``: the current
+            position); ``None`` when the view has no slider a strip can run over.
+
+        Raises
+        ------
+        ValueError
+            ``n`` is out of range.
+        Exception
+            Whatever the callback raises at one of the positions (after the
+            sliders are put back).
+        """
+        import base64
+
+        n = self.strip_frames if n is None else n
+        if isinstance(n, bool) or not isinstance(n, numbers.Integral) or not 2 <= n <= 200:
+            raise ValueError(f"n: expected an integer in 2 … 200, got {n!r}")
+        if self.main is None:
+            return None
+        w = self.sliders[self.main]
+        values, nums, readouts, index = _strip_values(w, int(n))
+        initial = w.value
+        frames, labels = [], []
+        try:
+            for v in values:
+                self.set(**{self.main: v})
+                frames.append(base64.b64encode(encode_png(self.image)).decode("ascii"))
+                labels.append(str(self.label.value))
+        finally:
+            self.set(**{self.main: initial})
+        name = str(getattr(w, "description", "") or self.main)
+        return {"frames": frames, "labels": labels,
+                "slider": {"name": name, "values": nums, "readouts": readouts, "index": index},
+                "alt": f"{type(self).__name__}: the picture at {len(values)} values of "
+                       f"{name} from {readouts[0]} to {readouts[-1]}"}
+
+    def _site_bundles(self) -> dict:
+        """The site-mode MIME bundles besides the PNG (the strip)."""
+        s = self.strip()
+        return {} if s is None else {STRIP_MIME: s}
+
+    def _plain(self) -> str:
+        return f"{type(self).__name__}({', '.join(self.sliders)})"
+
     def _repr_mimebundle_(self, **kwargs):
         # The widget for live front ends, and a PNG for front ends without a
         # widget manager (nbconvert HTML, GitHub): the view is never blank.
+        # In site mode the box adds the strip (and the PNG) itself.
         bundle = dict(self.widget._repr_mimebundle_(**kwargs) or {})
-        bundle.setdefault("text/plain", f"{type(self).__name__}({', '.join(self.sliders)})")
+        bundle.setdefault("text/plain", self._plain())
         bundle["image/png"] = encode_png(self.image)
         return bundle
 
@@ -287,7 +458,7 @@ class SliderView(SliderBase):
         See :func:`make_slider`.
     jupyter_backend : {"static", "trame"}, optional
         Default :func:`animlib.viz.backend`.
-    play, interval, times, state
+    play, interval, times, state, main
         See :class:`SliderBase`.
 
     Attributes
@@ -306,14 +477,26 @@ class SliderView(SliderBase):
 
     def __init__(self, plotter, update: Callable[..., str | None], sliders: Mapping, *,
                  jupyter_backend: str | None = None, play: str | None = None,
-                 interval: int = 100, times=None, state: dict | None = None):
+                 interval: int = 100, times=None, state: dict | None = None,
+                 main: str | None = None):
         from . import scene
 
         self.plotter = plotter
         self.backend = jupyter_backend or scene.backend()
         self._viewer = None
         super().__init__(update, sliders, play=play, interval=interval, times=times,
-                         state=state)
+                         state=state, main=main)
+
+    def _site_bundles(self) -> dict:
+        """The strip, and the vtk.js scene when :mod:`animlib.viz.scene` offers one."""
+        from . import scene
+
+        bundles = super()._site_bundles()
+        make = getattr(scene, "slider_scene_bundle", None)
+        extra = make(self) if make is not None else None
+        if extra:
+            bundles.update(extra)
+        return bundles
 
     def _call_update(self, values):
         return self._update(self.plotter, **values)
@@ -358,6 +541,8 @@ class SliderFigure(SliderBase):
     figsize : (float, float), optional
         Inches.
     dpi : int, optional
+    main : str, optional
+        See :class:`SliderBase`.
 
     Attributes
     ----------
@@ -373,14 +558,15 @@ class SliderFigure(SliderBase):
     ax: object
     _row = True
 
-    def __init__(self, draw: Callable, sliders: Mapping, *, figsize=(6.0, 4.0), dpi=80):
+    def __init__(self, draw: Callable, sliders: Mapping, *, figsize=(6.0, 4.0), dpi=80,
+                 main: str | None = None):
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
         self.figure = Figure(figsize=figsize, dpi=dpi, layout="constrained")
         FigureCanvasAgg(self.figure)
         self.ax = self.figure.add_subplot()
-        super().__init__(draw, sliders)
+        super().__init__(draw, sliders, main=main)
 
     def _call_update(self, values):
         self.ax.clear()

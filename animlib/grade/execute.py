@@ -161,7 +161,26 @@ def execute(cells: list[str], numbers: list[int], names: tuple[str, ...], tmp: P
              limits: Limits) -> Run:
     """Run ``cells`` in a fresh confined kernel, snapshot ``names`` as they are defined.
 
-    ``numbers`` are the cells' indices in the student's notebook (for the messages)."""
+    Parameters
+    ----------
+    cells : list of str
+        The student's code cells, in notebook order.
+    numbers : list of int
+        The cells' indices in the student's notebook (for the messages), ``len(cells)``.
+    names : tuple of str
+        The exercise functions to carry out of the kernel (cloudpickle, by value), each
+        snapshotted right after the cell that binds it.
+    tmp : Path
+        The unit's private folder: the kernel works in ``tmp/work`` with ``HOME`` in ``tmp/home``.
+    limits : Limits
+        Time per cell and per notebook, memory and output caps.
+
+    Returns
+    -------
+    Run
+        What happened: a snapshot per name (the pickled function, or why there is none), the
+        problems met, and why the notebook stopped early (if it did).
+    """
     import nbformat
     from jupyter_core.utils import run_sync
     from nbclient.exceptions import DeadKernelError

@@ -46,7 +46,18 @@ class Exercise:
 
 
 def cell_python(source: str) -> str:
-    """A code cell's source as Python (IPython ``%magics`` and ``!shell`` lines translated)."""
+    """A code cell's source as Python (IPython ``%magics`` and ``!shell`` lines translated).
+
+    Parameters
+    ----------
+    source : str
+        The cell's source.
+
+    Returns
+    -------
+    str
+        Python source; ``source`` unchanged when IPython cannot translate it.
+    """
     try:
         from IPython.core.inputtransformer2 import TransformerManager
 
@@ -152,9 +163,19 @@ def lesson_exercises(lesson: str | Path) -> list[Exercise]:
 
 
 def top_level_names(source: str) -> set[str] | None:
-    """Names a cell binds at its top level (def, class, assignment, import, for, with);
-    ``None`` when the cell is not parseable Python or uses ``globals()``/``exec`` (it may
-    bind anything)."""
+    """Names a cell binds at its top level (def, class, assignment, import, for, with).
+
+    Parameters
+    ----------
+    source : str
+        A code cell's source (IPython syntax allowed).
+
+    Returns
+    -------
+    set of str or None
+        The bound names; ``None`` when the cell is not parseable Python or calls
+        ``globals()``/``exec``/``eval``/``setattr``/``vars`` (it may bind anything).
+    """
     tree = _parse(source)
     if tree is None:
         return None

@@ -112,10 +112,28 @@ class ExerciseVerdict:
     source: str = ""
 
     def to_dict(self) -> dict:
+        """This verdict as a dict.
+
+        Returns
+        -------
+        dict
+            JSON-safe (str, float, list of str only).
+        """
         return asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict) -> ExerciseVerdict:
+        """The verdict :meth:`to_dict` wrote.
+
+        Parameters
+        ----------
+        d : dict
+            The fields; an unknown or missing field is a ``TypeError``.
+
+        Returns
+        -------
+        ExerciseVerdict
+        """
         d = dict(d)
         d["failed_subtests"] = list(d.get("failed_subtests", []))
         return cls(**d)
@@ -134,13 +152,30 @@ class UnitResult:
     finished: str
 
     def to_dict(self) -> dict:
-        """A JSON-safe dict (str, float, list, dict, None only)."""
+        """This unit as a dict.
+
+        Returns
+        -------
+        dict
+            JSON-safe (str, float, list, dict, None only); ``verdicts`` a list of dicts.
+        """
         d = asdict(self)
         d["verdicts"] = [v.to_dict() for v in self.verdicts]
         return d
 
     @classmethod
     def from_dict(cls, d: dict) -> UnitResult:
+        """The unit :meth:`to_dict` wrote.
+
+        Parameters
+        ----------
+        d : dict
+            The fields, ``verdicts`` as dicts; an unknown or missing field is a ``TypeError``.
+
+        Returns
+        -------
+        UnitResult
+        """
         d = dict(d)
         d["verdicts"] = [ExerciseVerdict.from_dict(v) for v in d.get("verdicts", [])]
         return cls(**d)

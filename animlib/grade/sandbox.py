@@ -84,7 +84,14 @@ def _syscalls():
 
 
 def landlock_abi() -> int:
-    """The Landlock ABI version of the running kernel; 0 when there is none."""
+    """The Landlock ABI version of the running Linux kernel.
+
+    Returns
+    -------
+    int
+        The ABI version (1: file-system rules, 4: TCP, 6: signals and abstract sockets);
+        0 when the kernel (or the platform) has no Landlock.
+    """
     libc, nums = _syscalls()
     if libc is None:
         return 0
@@ -165,6 +172,18 @@ def child_env(home: Path, *, extra: dict | None = None) -> dict:
     ``HOME``, ``TMPDIR`` and the caches point inside ``home``; VTK renders off-screen and
     pyvista draws pictures (:func:`animlib.viz._headless.configure`); one thread for the
     numerical libraries (the grader runs several units at once).
+
+    Parameters
+    ----------
+    home : Path
+        The confined process's private folder (created if missing).
+    extra : dict, optional
+        Variables added last (they win).
+
+    Returns
+    -------
+    dict
+        The environment, ``str`` to ``str``.
     """
     from ..viz._headless import configure
 

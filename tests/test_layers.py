@@ -25,8 +25,8 @@ MAX_LINES = 650
 LAYERS = {
     "maths": ("_validate", "_atomic", "testing", "rotation", "quaternion*", "dualquat", "curves*"),
     "pipeline": ("skeleton", "clip", "motion", "blend*", "ik*", "skinning*", "rig"),
-    "around": ("compress*", "dynamics", "mocap", "io*", "data*"),
-    "presentation": ("viz*", "check*", "lessons*"),
+    "around": ("compress*", "dynamics", "mocap", "io*", "data*", "locomotion*"),
+    "presentation": ("viz*", "check*", "lessons*", "grade*"),
 }
 ORDER = ("maths", "pipeline", "around", "presentation")
 RANK = {name: i for i, name in enumerate(ORDER)}

@@ -55,7 +55,7 @@ def table(fps, motions, tol, rebalance):
     raw = comp = 0
     errs = []
     for m, c in zip(motions, clips, strict=True):
-        back = cz.decompress(c.to_bytes(), m.skeleton)           # from the bytes alone
+        back = cz.decompress(c.to_bytes())          # from the bytes alone, no skeleton
         e = cz.shell_error(m.skeleton, m.pose, back.decompress())
         errs.append(e.ravel())
         raw, comp = raw + c.raw_nbytes(), comp + len(c.to_bytes())
@@ -78,7 +78,7 @@ def sampling(motion, clip, repeat=2000):
     """Median seconds to sample one whole pose at a random time: decoder vs raw dense clip."""
     rng = np.random.default_rng(0)
     ts = rng.uniform(0, clip.duration, repeat)
-    dec = cz.decompress(clip.to_bytes(), motion.skeleton)
+    dec = cz.decompress(clip.to_bytes())
     names = list(motion.skeleton.names)
     raw = Clip.from_dense(names, np.arange(motion.pose.shape[0]) / motion.fps, motion.pose)
 
@@ -91,7 +91,7 @@ def sampling(motion, clip, repeat=2000):
         return float(np.median(out))
 
     t_dec, t_raw = med(dec.sample), med(raw.sample)
-    t_parse = min(_timed(lambda: cz.decompress(clip.to_bytes(), motion.skeleton))
+    t_parse = min(_timed(lambda: cz.decompress(clip.to_bytes()))
                   for _ in range(5))
     print(f"sampling one pose at a random time ({motion.name}, {motion.fps:g} fps): from the "
           f"bytes' decoder {1e6 * t_dec:.0f} us, raw dense clip {1e6 * t_raw:.0f} us "

@@ -159,13 +159,19 @@ def _run_all(page, name: str, base: str, token: str, timeout: float = 120) -> No
     page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=60_000)
     page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']",
                            timeout=60_000)  # the kernel has started
-    for _attempt in range(3):
-        page.wait_for_timeout(1000)
+    # On a busy machine the first click can land before the notebook panel has the focus or the
+    # kernel's connection is up (the menu item is then disabled): focus the notebook, retry, and
+    # give the kernel longer each time.
+    for attempt in range(5):
+        page.wait_for_timeout(1000 + 1000 * attempt)
         select = page.locator(".jp-Dialog button", has_text=re.compile(r"^Select$"))
         if select.count():  # JupyterLab asks for a kernel when it cannot tell: take its proposal
             select.first.click()
             page.wait_for_timeout(1000)
         try:
+            # the notebook's own tab: activates its panel (nothing inside the notebook is hit)
+            page.locator(".lm-DockPanel-tabBar .lm-TabBar-tab",
+                         has_text=name.rsplit("/", 1)[-1]).first.click(timeout=5000)
             page.locator(".lm-MenuBar-itemLabel", has_text=re.compile(r"^Run$")).first.click(
                 timeout=5000)
             page.locator(".lm-Menu-itemLabel", has_text=re.compile(r"^Run All Cells$")).first.click(
@@ -173,7 +179,7 @@ def _run_all(page, name: str, base: str, token: str, timeout: float = 120) -> No
         except PlaywrightTimeout:
             page.keyboard.press("Escape")
             continue
-        deadline = time.monotonic() + 15
+        deadline = time.monotonic() + 15 + 10 * attempt
         while time.monotonic() < deadline and all(p == "[ ]:" for p in _prompts(page)):
             page.wait_for_timeout(300)
         if not all(p == "[ ]:" for p in _prompts(page)):

@@ -121,7 +121,9 @@ def test_sample_between_frames_and_clamped(sk, walk_dense):
 def test_constant_channels_cost_nothing_per_frame(sk):
     pose = sk.rest_pose(shape=(100,))
     c = cz.compress(sk, pose, 30.0)
-    assert not c.streams and c.max_error < 1e-6
+    # the constant tracks (the bone offsets) sit on a grid of at most 1/64 of the tolerance
+    assert not c.streams and 0 < c.max_error < 1e-4 / 8
+    assert c.nbytes() < 21 * 3 * 4            # fewer bytes than the bone offsets as float32
     c2 = cz.compress(sk, sk.rest_pose(shape=(1000,)), 30.0)
     assert c2.nbytes() == c.nbytes()
 
@@ -296,11 +298,11 @@ def test_cmu_take_at_24fps_from_real_bytes_within_the_max_error():
     m = _cmu("02_01", fps=24.0)
     c = cz.compress(m, tolerance=1e-4, rebalance=False)
     data = c.to_bytes()
-    back = cz.decompress(data, m.skeleton)                  # the bytes alone
+    back = cz.decompress(data)                              # the bytes alone, no skeleton
     err = _independent_shell_error(m.skeleton, m.pose, back.decompress())
     assert err.max() <= 1e-4                 # fails if any vertex of any frame is off by more
     ratio = m.pose.shape[0] * m.skeleton.n_joints * 40 / len(data)
-    assert ratio >= 16.5                     # 16.7:1 (16.6:1 over the three takes, rebalanced)
+    assert ratio >= 19.0                     # 19.3:1 (18.9:1 over the three takes, rebalanced)
     # the error budget goes where the lever is: the hips get finer steps than a thumb
     sk = m.skeleton
     steps = {(j, k): np.log2(cz.SEGMENT_STEPS[b]).mean() for (t, j, k), b in

@@ -54,10 +54,10 @@ def test_a_fresh_process_decodes_the_bytes_alone(sk, walk, tmp_path):
     f = tmp_path / "walk.alcz"
     f.write_bytes(c.to_bytes())
     out = tmp_path / "poses.npz"
+    # no skeleton in the fresh process: the bone offsets are in the bytes
     code = ("import sys, numpy as np\n"
             "from animlib import compress\n"
-            "from animlib.lessons import models\n"
-            "c = compress.decompress(open(sys.argv[1], 'rb').read(), models.humanoid())\n"
+            "c = compress.decompress(open(sys.argv[1], 'rb').read())\n"
             "p = c.decompress(); s = c.sample(np.array([0.1, 0.55]))\n"
             "np.savez(sys.argv[2], r=p.rotation, t=p.translation, s=p.scale, sr=s.rotation)\n")
     subprocess.run([sys.executable, "-c", code, str(f), str(out)], check=True, timeout=120)
@@ -65,6 +65,8 @@ def test_a_fresh_process_decodes_the_bytes_alone(sk, walk, tmp_path):
     mine = c.decompress()
     np.testing.assert_array_equal(got["r"], mine.rotation)
     np.testing.assert_array_equal(got["t"], mine.translation)
+    np.testing.assert_array_equal(got["s"], mine.scale)
+    assert np.abs(got["t"][:, 1:] - sk.bind.translation[1:]).max() < 1e-5    # the offsets
     np.testing.assert_array_equal(got["sr"], c.sample(np.array([0.1, 0.55])).rotation)
     err = cz.shell_error(sk, walk, Pose(got["s"], got["r"], got["t"]))
     assert err.max() <= 1e-4 and err.max() == c.max_error
@@ -140,8 +142,12 @@ def test_absurd_header_fields_fail_before_any_large_allocation(small, sk, fields
 def test_not_bytes_wrong_skeleton_and_keys_clips(small, sk, walk):
     with pytest.raises(ValueError, match="expected bytes"):
         cz.decompress("ALCZ")
-    with pytest.raises(ValueError, match="skeleton"):
-        cz.decompress(small.to_bytes())                    # default tracks need the skeleton
+    alone = cz.decompress(small.to_bytes()).decompress()   # no skeleton needed
+    with_sk = cz.decompress(small.to_bytes(), sk).decompress()
+    np.testing.assert_array_equal(alone.translation, with_sk.translation)
+    np.testing.assert_array_equal(alone.rotation, with_sk.rotation)
+    with pytest.raises(ValueError, match="Skeleton of 21 joints"):
+        cz.decompress(small.to_bytes(), "humanoid")
     other = models.humanoid()
     moved = other.bind.translation.copy()
     moved[3] += 0.01
@@ -156,9 +162,10 @@ def test_not_bytes_wrong_skeleton_and_keys_clips(small, sk, walk):
 
 def test_a_clip_of_constant_tracks_only(sk):
     c = cz.compress(sk, sk.rest_pose(shape=(5000,)), 30.0)
-    assert c.nbytes() < 100 and not c.components
-    back = cz.decompress(c.to_bytes(), sk)
-    assert back.decompress().shape == (5000,) and c.max_error < 1e-6
+    # the bone offsets on the constants' grid: under half their float32 size
+    assert c.nbytes() < cz.HEADER_BYTES + sk.n_joints * 3 * 2 and not c.components
+    back = cz.decompress(c.to_bytes())
+    assert back.decompress().shape == (5000,) and c.max_error < 1e-4 / 8
 
 
 def test_a_list_of_clips_in_a_pool_equals_one_by_one(sk, capsys):
@@ -173,3 +180,25 @@ def test_a_list_of_clips_in_a_pool_equals_one_by_one(sk, capsys):
         cz.compress(items, workers=0)
     with pytest.raises(ValueError, match=r"clip\[1\]"):
         cz.compress([items[0], "walk"], workers=1)
+
+
+def test_cross_prediction_from_related_components_is_exact_and_smaller():
+    """Noise shared by two components: predicting one from the other's residuals stores
+    fewer bits, and the reader rebuilds the codes exactly (integer arithmetic)."""
+    from animlib.compress.bitio import BitReader, BitWriter
+
+    rng = np.random.default_rng(3)
+    shared = np.cumsum(rng.integers(-40, 41, 200))
+    a = shared + rng.integers(-2, 3, 200)
+    b = -2 * shared + 1000 + rng.integers(-2, 3, 200)
+    groups = [[(a, None)], [], []]
+    fmt, cross = container._best_format(b, None, groups)
+    assert cross == 1                                   # the sibling group predicts
+    sizes = []
+    for c in (0, cross):
+        w = BitWriter()
+        container._write_payload(w, b, fmt, None, groups, c)
+        sizes.append(w.nbits)
+        back = container._read_payload(BitReader(w.to_bytes()), len(b), fmt, None, "b", groups)
+        np.testing.assert_array_equal(back, b)
+    assert sizes[1] < 0.75 * sizes[0]

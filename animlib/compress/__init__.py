@@ -10,8 +10,9 @@ decompressed clip (measured, not estimated).
 
 :func:`compress` has two methods: ``method="segments"`` (the default: every sample
 kept, quantisation steps per component and segment chosen through the hierarchy,
-lossless prediction + Rice coding, written as a byte string that
-:func:`decompress` reads back in any process) and ``method="keys"`` (keyframe
+lossless prediction in time and across related joints + Rice coding, written as a byte
+string that holds every track, the bone offsets too, and that :func:`decompress` reads back
+in any process without the skeleton) and ``method="keys"`` (keyframe
 reduction, for smooth clips; the lessons' method, without a byte format);
 ``"auto"`` runs both. A list of clips is compressed in a process pool;
 :func:`report` tabulates a set of clips. The ratio counts the raw size as ACL

@@ -4,7 +4,7 @@
 the decoder keeps: the integer codes of the animated components (int32, ``C × F``: about a
 quarter of the raw clip's memory for the CMU takes, whose 31 joints have 74 animated
 components), the step of every component and segment, and one template pose holding the
-default and constant tracks. A pose at any
+identity and constant tracks (the bone offsets among them: no skeleton is needed). A pose at any
 time is then dequantised from the codes of the two frames around it (``code · step``,
 the ``w`` of a rotation rebuilt from the unit norm), blended linearly (rotations: normalised
 linear blend on the shorter arc), all in array operations over every component at once.
@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from animlib._validate import as_float_array
-from animlib.compress.container import STEPS as _STEPS, bind_hash, unpack
+from animlib.compress.container import STEPS as _STEPS, bind_hash, rebuild_largest, unpack
 from animlib.skeleton import Pose, Skeleton
 
 __all__ = ["decompress"]
@@ -32,37 +32,27 @@ class _Decoder:
         J, F = p["n_joints"], p["n_frames"]
         self.J, self.F, self.segment = J, F, p["segment"]
         kinds = p["kinds"]
-        base = np.zeros((J, 10))
-        base[:, :3] = 1.0
-        base[:, 3] = 1.0
-        if (kinds == 0).any():
-            if skeleton is None:
-                raise ValueError(f"skeleton: the clip has {int((kinds == 0).sum())} default "
-                                 "tracks (its skeleton's bind pose); pass skeleton=")
+        if skeleton is not None:
             if not isinstance(skeleton, Skeleton) or skeleton.n_joints != J:
                 raise ValueError(f"skeleton: expected the clip's Skeleton of {J} joints")
             if bind_hash(skeleton) != p["skeleton_hash"]:
                 raise ValueError("skeleton: its bind pose differs from the one the clip was "
                                  "compressed with (hash mismatch)")
-            b = skeleton.bind
-            rot = np.where(b.rotation[..., :1] < 0, -b.rotation, b.rotation)
-            bind = {"scale": b.scale, "rotation": rot, "translation": b.translation}
-            for ti, t in enumerate(_TARGETS):
-                j = np.flatnonzero(kinds[ti] == 0)
-                v = bind[t][j].astype(np.float32).astype(float)
-                if t == "rotation":
-                    v /= np.linalg.norm(v, axis=-1, keepdims=True)
-                base[j, _SLOT[t]:_SLOT[t] + v.shape[-1]] = v
+        base = np.zeros((J, 10))
+        base[:, :3] = 1.0                                       # identity tracks
+        base[:, 3] = 1.0
+        step = _STEPS[p["const_rate"]] if p["const_rate"] < len(_STEPS) else np.nan
+        if not np.isfinite(step):
+            raise ValueError(f"data: rate {p['const_rate']} of the constants: corrupt")
         for ti, t in enumerate(_TARGETS):
-            j, v = np.flatnonzero(kinds[ti] == 1), p["constants"][t]
-            if t == "rotation" and len(j):
-                n = np.linalg.norm(v, axis=-1, keepdims=True)
-                if not (np.isfinite(n).all() and (n > 0).all()):
+            j, v = np.flatnonzero(kinds[ti] == 1), p["const_codes"][t] * step
+            if t == "rotation":
+                if (np.abs(v) > 1).any():
                     raise ValueError("data: a constant rotation is not a quaternion: corrupt")
-                v = v / n
+                v = rebuild_largest(v, p["const_index"])
             base[j, _SLOT[t]:_SLOT[t] + v.shape[-1]] = v
             aj, f = np.flatnonzero(kinds[ti] == 2), p["flags"][t]
-            cv = p["comp_constants"][t]
+            cv = p["comp_codes"][t] * step
             first = 4 if t == "rotation" else _SLOT[t]
             for i, jj in enumerate(aj):
                 base[jj, first:first + 3][~f[i]] = cv[i][~f[i]]
@@ -113,9 +103,9 @@ def decompress(data, skeleton: Skeleton | None = None):
         The byte string of :func:`~animlib.compress.compress` (the format of
         :mod:`animlib.compress.container`).
     skeleton : Skeleton, optional
-        The skeleton the clip plays on; needed when the clip has *default* tracks (equal
-        to the bind pose, stored as nothing, as in ACL), and checked against the bind-pose
-        hash in the bytes.
+        Not needed to decode (the bytes hold every track, the bone offsets too); when
+        given, it is checked against the clip's joint count and the hash of the bind pose
+        in the bytes (a clip compressed for another skeleton is refused).
 
     Returns
     -------
@@ -128,7 +118,7 @@ def decompress(data, skeleton: Skeleton | None = None):
     ------
     ValueError
         On bytes that are not a clip, truncated or corrupt (the message says which part),
-        or a missing or different skeleton.
+        or a skeleton other than the one the clip was compressed with.
 
     See Also
     --------

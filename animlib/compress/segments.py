@@ -3,9 +3,14 @@
 Every sample kept (noisy motion capture), after ACL (uniform sampling,
 variable bit rates per track and segment):
 
-1. *Default* tracks (equal to the skeleton's bind pose: BVH bone offsets,
-   unit scales) cost 2 bits; *constant* tracks and constant components are
-   stored once as float32.
+1. *Identity* tracks (no rotation, zero translation, unit scale) cost 2 bits;
+   *constant* tracks (the BVH bone offsets, joints that never rotate) and the
+   constant components of animated tracks are stored once, as integer codes on
+   one fine grid (:func:`~animlib.compress.container.const_rate`: a step of at
+   most 1/64 of the tolerance; a constant rotation as its three smaller
+   components and the index of its largest), so the bytes need no skeleton.
+   The allocator of step 3 starts from these rounded values: their error is
+   inside the measured one.
 2. The other components -- rotations *drop W* (folded to ``w >= 0``, ``w``
    rebuilt from the norm), translations -- are quantised as integer codes
    ``round(value / step)`` with a step of :data:`SEGMENT_STEPS` (half a bit
@@ -15,8 +20,13 @@ variable bit rates per track and segment):
    (:mod:`animlib.compress.allocator`) against the measured shell error.
 4. Each segment's integer codes are stored in the cheapest of six formats:
    prediction residuals of order 0, 1 or 2 (continued across segments) with one
-   fixed width or Golomb-Rice coded (:mod:`animlib.compress.entropy`); this is
-   lossless, so the error is that of step 3.
+   fixed width or Golomb-Rice coded (:mod:`animlib.compress.entropy`), less a
+   weighted sum of the same residuals of related components already decoded --
+   the other components of the joint, its nearest rotating ancestor, its
+   neighbour under that ancestor -- where that is smaller (motion-capture noise is
+   shared between them; see *cross prediction* in
+   :mod:`animlib.compress.container`); this is lossless, so the error is that of
+   step 3.
 5. Everything is written as the clip's byte string
    (:mod:`animlib.compress.container`), which :func:`~animlib.compress.compress`
    decodes again to measure the error.
@@ -30,7 +40,7 @@ import numpy as np
 
 from animlib.compress.allocator import _Allocator
 from animlib.compress.compressed import _TARGETS
-from animlib.compress.container import STEPS, bind_hash, encode
+from animlib.compress.container import STEPS, bind_hash, const_rate, encode, rebuild_largest
 from animlib.compress.entropy import _gamma_bits, predict_residuals, zigzag
 from animlib.skeleton import Pose, Skeleton, forward_kinematics
 
@@ -39,7 +49,7 @@ __all__ = ["SEGMENT_FRAMES", "SEGMENT_STEPS"]
 #: frames per segment of the ``"segments"`` method: the unit of a step and a value
 #: format. Much longer than ACL's 16 because a segment's step, format and coding
 #: parameters are paid for less often: the three CMU takes at 24 fps, 0.01 cm,
-#: rebalance off: 16 frames → 15.3:1, 32 → 15.7:1, 256 → 16.2:1 (the steps
+#: rebalance off: 16 frames → 16.2:1, 32 → 17.4:1, 256 → 18.6:1 (the steps
 #: adapt less over time, but the headers cost more than that buys).
 SEGMENT_FRAMES = 256
 #: quantisation step per rate index (:data:`animlib.compress.container.STEPS`): codes are
@@ -121,41 +131,51 @@ def _compress_segments(skeleton: Skeleton, pose: Pose, fps, tolerance, shell_dis
     returns the clip's byte string (:mod:`animlib.compress.container`)."""
     F, J = pose.shape[0], pose.n_joints
     starts = np.arange(0, F, segment)
-    bind = skeleton.bind
     rot = np.swapaxes(pose.rotation, 0, 1)
     rot = np.where(rot[..., :1] < 0, -rot, rot)                      # w >= 0: drop W
     raw = {"rotation": rot, "translation": np.swapaxes(pose.translation, 0, 1),
            "scale": np.swapaxes(pose.scale, 0, 1)}                  # (J, F, D)
-    default = {"rotation": bind.rotation, "translation": bind.translation, "scale": bind.scale}
+    identity = {"rotation": [1.0, 0, 0, 0], "translation": [0.0] * 3, "scale": [1.0] * 3}
+    c_rate = const_rate(tolerance)
+    c_step = STEPS[c_rate]
     values = {k: raw[k].copy() for k in _TARGETS}
     kinds = np.zeros((3, J), int)
-    constants, flags, comp_constants, comps = {}, {}, {}, []
+    const_codes, const_index, flags, comp_codes, comps = {}, None, {}, {}, []
     folded = np.zeros(J, bool)
     for ti, tgt in enumerate(_TARGETS):
         x = raw[tgt]
-        d = default[tgt]
-        if tgt == "rotation":
-            d = np.where(d[..., :1] < 0, -d, d)
-        is_def = np.abs(x - d[:, None]).max(axis=(1, 2)) <= 1e-7
+        d = np.asarray(identity[tgt])
+        is_def = np.abs(x - d).max(axis=(1, 2)) <= 1e-7
         ptp = np.ptp(x, axis=1)                                         # (J, D)
         is_const = ~is_def & (ptp.max(axis=1) <= 1e-7)
         kinds[ti] = np.where(is_def, 0, np.where(is_const, 1, 2))
-        c = np.where(is_def[:, None], d, x[:, 0]).astype(np.float32).astype(float)
-        if tgt == "rotation":
-            c /= np.linalg.norm(c, axis=-1, keepdims=True)
-        cj = np.flatnonzero(is_def | is_const)
-        values[tgt][cj] = c[cj][:, None]
-        constants[tgt] = x[np.flatnonzero(is_const), 0]
+        values[tgt][is_def] = d
+        cj = np.flatnonzero(is_const)
+        c = x[cj, 0]
+        if tgt == "rotation":                    # the three smaller components
+            c = c / np.linalg.norm(c, axis=-1, keepdims=True)
+            big = np.abs(c).argmax(axis=-1)
+            c = np.where(c[np.arange(len(c)), big][:, None] < 0, -c, c)
+            keep = np.arange(4)[None] != big[:, None]
+            const_index = big
+            codes = np.round(c[keep].reshape(-1, 3) / c_step).astype(np.int64)
+            c = rebuild_largest(codes * c_step, big)
+        else:
+            codes = np.round(c / c_step).astype(np.int64)
+            c = codes * c_step
+        const_codes[tgt] = codes.reshape(-1, 3)
+        values[tgt][cj] = c[:, None]
         aj = np.flatnonzero(~(is_def | is_const))
         first = 1 if tgt == "rotation" else 0
         flags[tgt] = ptp[aj, first:first + 3] > 1e-7
-        comp_constants[tgt] = x[aj, 0, first:first + 3].astype(np.float32).astype(float)
+        comp_codes[tgt] = np.round(x[aj, 0, first:first + 3] / c_step).astype(np.int64)
+        comp_constants = comp_codes[tgt] * c_step
         for i, j in enumerate(aj):
             if tgt == "rotation":
                 folded[j] = True
             for k in range(first, first + 3):
                 if not flags[tgt][i, k - first]:
-                    values[tgt][j, :, k] = comp_constants[tgt][i, k - first]
+                    values[tgt][j, :, k] = comp_constants[i, k - first]
                 else:
                     comps.append((tgt, int(j), k))
     model_raw = forward_kinematics(skeleton, pose)
@@ -178,8 +198,10 @@ def _compress_segments(skeleton: Skeleton, pose: Pose, fps, tolerance, shell_dis
 
     def write(bits, chosen):
         return encode(n_frames=F, n_joints=J, fps=fps, segment=segment, name=name,
-                      skeleton_hash=bind_hash(skeleton), kinds=kinds, constants=constants,
-                      flags=flags, comp_constants=comp_constants, rates=bits, codes=chosen)
+                      skeleton_hash=bind_hash(skeleton), parents=skeleton.parents,
+                      kinds=kinds, const_rate=c_rate,
+                      const_index=const_index, const_codes=const_codes, flags=flags,
+                      comp_codes=comp_codes, rates=bits, codes=chosen)
 
     if not comps:
         return write(np.zeros((0, len(starts)), int), np.zeros((0, F), int))

@@ -300,7 +300,9 @@ def test_moving_a_slider_changes_the_figure(lab, browser, lesson):
     base, token, root = lab
     page = browser.new_page()
     try:
-        _run_all(page, lesson.name, base, token)
+        # 300 s: lesson 09 compresses three motion-capture takes twice over (about a minute of
+        # CPU); the others take 20-40 s
+        _run_all(page, lesson.name, base, token, timeout=300)
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=str(ARTIFACTS / f"{lesson.stem}-after-run-all.png"))
         errors = _errors(page)

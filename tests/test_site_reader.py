@@ -15,12 +15,14 @@ must find that
 - the checker cards are visible;
 - no request leaves the site's folder and the console shows no error.
 
-Screenshots go to ``tests/artifacts/site/`` for a person to look at.
+Screenshots go to ``tests/artifacts/site/`` for a person to look at. To read the whole site
+that ``bash dev site`` built instead of the small one, set ``ANIMLIB_READER_SITE=site``.
 """
 from __future__ import annotations
 
 import io
 import json
+import os
 import re
 import shutil
 from pathlib import Path
@@ -94,6 +96,11 @@ def site(tmp_path_factory):
     require_browser()
     from animlib.lessons.site import build_site
 
+    built = os.environ.get("ANIMLIB_READER_SITE")
+    if built:  # a site `bash dev site` built (every lesson executed): read that one instead
+        folder = Path(built).resolve()
+        assert (folder / "index.html").is_file(), f"ANIMLIB_READER_SITE={built}: no index.html"
+        return SimpleNamespace(folder=folder, src=NOTEBOOKS)
     tmp = tmp_path_factory.mktemp("reader")
     src = tmp / "notebooks"        # a snapshot: the lessons as they are when the test starts
     shutil.copytree(NOTEBOOKS, src, ignore=shutil.ignore_patterns(".ipynb_checkpoints"))

@@ -151,6 +151,14 @@ def _wait_idle(page, timeout: float) -> None:
     raise AssertionError(f"kernel still busy after {timeout:.0f} s; prompts {_prompts(page)}")
 
 
+def _started(page) -> bool:
+    """Some code cell has run or is queued, or the kernel is busy. (JupyterLab renders only the
+    cells near the viewport: a lesson that opens with long prose may show no code cell at all.)"""
+    if any(p != "[ ]:" for p in _prompts(page)):
+        return True
+    return page.locator(".jp-Notebook-ExecutionIndicator[data-status='busy']").count() > 0
+
+
 def _run_all(page, name: str, base: str, token: str, timeout: float = 120) -> None:
     """Open ``name`` in JupyterLab, *Run -> Run All Cells*, and wait until the kernel is idle."""
     from playwright.sync_api import TimeoutError as PlaywrightTimeout
@@ -180,13 +188,17 @@ def _run_all(page, name: str, base: str, token: str, timeout: float = 120) -> No
             page.keyboard.press("Escape")
             continue
         deadline = time.monotonic() + 15 + 10 * attempt
-        while time.monotonic() < deadline and all(p == "[ ]:" for p in _prompts(page)):
+        while time.monotonic() < deadline and not _started(page):
             page.wait_for_timeout(300)
-        if not all(p == "[ ]:" for p in _prompts(page)):
+        if _started(page):
             break
         page.keyboard.press("Escape")  # close whatever menu or dialog is in the way
     else:
-        raise AssertionError(f"{name}: Run -> Run All Cells did not start the cells")
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        shot = ARTIFACTS / f"{Path(name).stem}-run-all-did-not-start.png"
+        page.screenshot(path=str(shot))
+        raise AssertionError(f"{name}: Run -> Run All Cells did not start the cells; "
+                             f"prompts {_prompts(page)[:5]}; see {shot}")
     _wait_idle(page, timeout)
 
 

@@ -13,7 +13,8 @@ and 1 unit = 5.6444 cm (``data.CMU_TO_METRES``); two rates: 24 fps (ACL's) and t
 
 Printed, measured in the same run: per take the frames, bytes, ratio (raw = 10 floats, and
 7 floats: rotation 4 + translation 3), max and 99th-percentile error, share of samples under
-0.01 cm; sampling one whole pose at a random time from the decoder against sampling the raw
+0.01 cm; at 24 fps the same takes with nearest rounding (``rounding="nearest"``, no rounding
+search); sampling one whole pose at a random time from the decoder against sampling the raw
 dense clip (:class:`animlib.clip.Clip`); the time to parse and decode the bytes; clips per
 second compressing a list of clips with 1 and 2 worker processes.
 
@@ -45,12 +46,12 @@ def takes(fps):
     return out
 
 
-def table(fps, motions, tol, rebalance):
+def table(fps, motions, tol):
     print(f"\n== {fps:g} fps: {len(motions)} takes, tolerance {100 * tol:g} cm, 3 cm shell ==")
     print(f"{'take':<8}{'frames':>7}{'bytes':>8}{'ratio':>8}{'7-float':>9}{'max cm':>10}"
           f"{'p99 cm':>10}{'< 0.01 cm':>11}")
     t0 = time.perf_counter()
-    clips = cz.compress(motions, tolerance=tol, rebalance=rebalance, workers=2, progress=False)
+    clips = cz.compress(motions, tolerance=tol, workers=2, progress=False)
     seconds = time.perf_counter() - t0
     raw = comp = 0
     errs = []
@@ -72,6 +73,16 @@ def table(fps, motions, tol, rebalance):
           f"<= {100 * tol:g} cm: {'MET' if ok else 'NOT MET'} ({ratio:.2f}:1, max "
           f"{100 * e.max():.5f} cm)")
     return clips
+
+
+def nearest(motions, clips, tol):
+    """The same takes with every value rounded to its nearest code (no rounding search)."""
+    near = cz.compress(motions, tolerance=tol, rounding="nearest", workers=2, progress=False)
+    raw = sum(c.raw_nbytes() for c in near)
+    a, b = sum(len(c.to_bytes()) for c in near), sum(len(c.to_bytes()) for c in clips)
+    print(f"nearest rounding instead of the rounding search: {a} bytes, {raw / a:.2f}:1, max "
+          f"{100 * max(c.max_error for c in near):.5f} cm (the search stores "
+          f"{100 * (1 - b / a):.1f} % fewer bytes)")
 
 
 def sampling(motion, clip, repeat=2000):
@@ -118,10 +129,10 @@ def throughput(motions, tol):
     items = list(motions) * 2
     for workers in (1, 2):
         c0 = _cpu()
-        t = _timed(lambda w=workers: cz.compress(items, tolerance=tol, rebalance=False,
-                                                 workers=w, progress=False))
+        t = _timed(lambda w=workers: cz.compress(items, tolerance=tol, workers=w,
+                                                 progress=False))
         cpu = _cpu() - c0
-        print(f"compressing {len(items)} clips (24 fps, rebalance=False) with {workers} "
+        print(f"compressing {len(items)} clips (24 fps) with {workers} "
               f"worker{'s' if workers > 1 else ''}: {len(items) / t:.2f} clips/s ({t:.1f} s "
               f"wall, {cpu / len(items):.2f} CPU s per clip; load average "
               f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
@@ -130,13 +141,14 @@ def throughput(motions, tol):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tolerance-cm", type=float, default=0.01)
-    ap.add_argument("--quick", action="store_true", help="24 fps only, rebalance off")
+    ap.add_argument("--quick", action="store_true", help="24 fps only")
     args = ap.parse_args(argv)
     tol = args.tolerance_cm / 100.0
     m24 = takes(24.0)
-    c24 = table(24.0, m24, tol, rebalance=not args.quick)
+    c24 = table(24.0, m24, tol)
+    nearest(m24, c24, tol)
     if not args.quick:
-        table(120.0, takes(120.0), tol, rebalance=True)
+        table(120.0, takes(120.0), tol)
     sampling(m24[0], c24[0])
     throughput(m24, tol)
     print(f"\nreference (not run here): {ACL}")

@@ -296,13 +296,13 @@ def _cmu(name, fps=None):
 def test_cmu_take_at_24fps_from_real_bytes_within_the_max_error():
     """ACL's setting: a CMU take at 24 fps, the ratio and the error measured on the bytes."""
     m = _cmu("02_01", fps=24.0)
-    c = cz.compress(m, tolerance=1e-4, rebalance=False)
+    c = cz.compress(m, tolerance=1e-4)
     data = c.to_bytes()
     back = cz.decompress(data)                              # the bytes alone, no skeleton
     err = _independent_shell_error(m.skeleton, m.pose, back.decompress())
     assert err.max() <= 1e-4                 # fails if any vertex of any frame is off by more
     ratio = m.pose.shape[0] * m.skeleton.n_joints * 40 / len(data)
-    assert ratio >= 19.0                     # 19.3:1 (18.9:1 over the three takes, rebalanced)
+    assert ratio >= 21.0                     # 21.7:1 (20.8:1 over the three takes)
     # the error budget goes where the lever is: the hips get finer steps than a thumb
     sk = m.skeleton
     steps = {(j, k): np.log2(cz.SEGMENT_STEPS[b]).mean() for (t, j, k), b in
@@ -310,6 +310,40 @@ def test_cmu_take_at_24fps_from_real_bytes_within_the_max_error():
     hips = np.mean([v for (j, _), v in steps.items() if j == sk.index("Hips")])
     thumb = np.mean([v for (j, _), v in steps.items() if j == sk.index("LThumb")])
     assert thumb > hips + 3                  # a step 8 times coarser at the thumb
+
+
+def _code_offsets(m, c):
+    """Per stored code, (decoded value − raw value) / step: within ±0.5 for nearest rounding."""
+    from animlib.compress import container
+
+    p = container.unpack(c.to_bytes())
+    seg_of = np.arange(p["n_frames"]) // p["segment"]
+    rot = np.swapaxes(m.pose.rotation, 0, 1)
+    raw = {"rotation": np.where(rot[..., :1] < 0, -rot, rot),          # drop W: w >= 0
+           "translation": np.swapaxes(m.pose.translation, 0, 1)}
+    out = [(codes * container.STEPS[rates[seg_of]] - raw[t][j][:, k])
+           / container.STEPS[rates[seg_of]]
+           for (t, j, k), codes, rates in zip(p["comps"], p["codes"], p["rates"], strict=True)]
+    return np.abs(np.concatenate(out))
+
+
+def test_rounding_search_moves_codes_off_the_nearest_and_shrinks_the_clip():
+    """The rounding search: some codes leave the nearest rounding, the bound still holds on
+    the bytes, and the clip is clearly smaller than with nearest rounding."""
+    m = _cmu("02_03", fps=24.0)
+    near = cz.compress(m, rounding="nearest")
+    found = cz.compress(m)                                   # rounding="search"
+    for c in (near, found):
+        err = _independent_shell_error(m.skeleton, m.pose, cz.decompress(c.to_bytes())
+                                       .decompress())
+        assert err.max() <= 1e-4
+    assert len(found.to_bytes()) < 0.95 * len(near.to_bytes())       # 2 450 against 2 663
+    off_near, off_found = _code_offsets(m, near), _code_offsets(m, found)
+    assert off_near.max() <= 0.5 + 1e-6                      # every code is the nearest one
+    moved = np.mean(off_found > 0.5 + 1e-6)
+    assert 0.01 < moved < 0.5                                # 12 % of the codes moved
+    with pytest.raises(ValueError, match="rounding"):
+        cz.compress(m, rounding="floor")
 
 
 def test_cmu_take_segments_beat_keyframes_and_keep_the_bound_between_samples():

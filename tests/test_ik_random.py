@@ -8,6 +8,8 @@ limits to the last bit; and the result's counters of restarts and iterations.
 """
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -222,3 +224,87 @@ def test_property_limits_hold_to_the_last_bit(seed, n_dof, limit, target, batch,
     r = solver(ch, t, max_iter=60)
     check_honest(ch, r, t)
     assert np.all(r.restarts <= 12) and np.all(r.iterations <= 60)
+
+
+# ----------------------------------------------------------------- CCD near the limits
+
+#: limited 4-DOF chains (±60°, one redundant DOF) on which CCD crept along a valley near the
+#: limits and zigzagged across it (93–99 % of targets within 200 sweeps before the Anderson
+#: candidate and the budget-aware stall test)
+CREEPING = (203, 208, 218, 226)
+
+
+def test_ccd_reaches_limited_4dof_geometries_one_by_one():
+    per_geometry = []
+    for seed in CREEPING:
+        ch, targets = geometry(seed, 4, True)
+        zero = ch.zero()
+        res = [ik.ccd(ch, t, theta=zero) for t in targets]
+        for r, t in zip(res, targets, strict=True):
+            check_honest(ch, r, t)
+        per_geometry.append(np.mean([r.converged for r in res]))
+    assert min(per_geometry) >= 0.99 and np.mean(per_geometry) >= 0.995, per_geometry
+
+
+def test_anderson_candidate_is_the_fixed_point_of_a_linear_zigzag():
+    """On a linear sweep map G(x) = x* + M (x − x*) in two dimensions, with one mode that
+    zigzags (eigenvalue −0.9) and one that creeps (0.95), three sweeps determine x*:
+    Anderson's candidate (memory 2) is x*, where a line along one sweep's change is not."""
+    ccd_mod = importlib.import_module("animlib.ik.ccd")
+    V = np.array([[1.0, 0.3], [0.2, 1.0]])
+    M = V @ np.diag([-0.9, 0.95]) @ np.linalg.inv(V)
+    star = np.array([0.4, -0.2])
+    x = [np.array([1.0, 0.5])]
+    for _ in range(3):
+        x.append(star + M @ (x[-1] - star))
+    g = x[1:]                                   # G(x0), G(x1), G(x2)
+    f = [g[k] - x[k] for k in range(3)]
+    dg2, df2 = g[1] - g[0], f[1] - f[0]
+    cand, ok, _, _ = ccd_mod._anderson(g[2][None], f[2][None], g[1][None], f[1][None],
+                                       dg2[None], df2[None], np.array([2]))
+    assert ok[0] and np.allclose(cand[0], star, atol=1e-12)
+    one, _, _ = ccd_mod._anderson_one(g[2].tolist(), f[2].tolist(), g[1].tolist(),
+                                      f[1].tolist(), dg2.tolist(), df2.tolist(), 2)
+    assert np.allclose(one, cand[0], atol=1e-14)
+    line = g[2] + np.array(ccd_mod._OMEGAS)[:, None] * f[2]
+    assert np.min(np.linalg.norm(line - star, axis=1)) > 1e-3
+    # no usable column (a first sweep): no candidate
+    none, _, _ = ccd_mod._anderson_one(g[2].tolist(), f[2].tolist(), g[1].tolist(),
+                                       f[1].tolist(), dg2.tolist(), df2.tolist(), 0)
+    assert none is None
+
+
+def test_a_restart_keeps_the_dofs_that_cannot_move_the_effector():
+    """The last hinge turns about the last bone (the effector on its axis in every pose):
+    a restart's start pose does not twist it either."""
+    ch = ik.Chain(np.array([[0.0, 0, 0]] + [[0.0, 0, 1.0]] * 6),
+                  [ik.Hinge(a) for a in (Z, Y, Y, Z, Y, Z)] + [ik.Fixed()])
+    assert ch._scalars.inert == [5] and issue_chain()._scalars.inert == []
+    rng = np.random.default_rng(21)
+    t = ch.forward(rng.uniform(-np.pi, np.pi, (40, 6)))["effector"]
+    start = np.full(6, 0.25)
+    batch = ik.ccd(ch, t, theta=start)
+    one = ik.ccd(ch, t[8], theta=start)
+    assert batch.restarts[8] >= 1 and one.restarts == batch.restarts[8]
+    assert np.all(batch.angles[:, -1] == 0.25) and one.angles[-1] == 0.25
+    assert batch.converged.all() and one.converged
+
+
+def test_chain_constants_are_computed_once_and_read_only():
+    ch, targets = geometry(7, 5, True, n=4)
+    sc = ch._scalars
+    assert ch._scalars is sc
+    assert np.array_equal(sc.zero, ch.zero()) and sc.zero_list == ch.zero().tolist()
+    assert np.array_equal(sc.zero_frames, ch._frames(ch.zero()))
+    for a in (sc.zero, sc.zero_frames, sc.full_array, sc.end_column):
+        with pytest.raises(ValueError):
+            a[...] = 0.0
+    # the default start (cached frames) and an explicit rest pose give the same solve
+    for t in targets:
+        a, b = ik.ccd(ch, t), ik.ccd(ch, t, theta=np.zeros(5))
+        assert a.iterations == b.iterations and np.array_equal(a.angles, b.angles)
+        check_honest(ch, a, t)
+    # a one-target call in a batch of one (shape (1, 3)) keeps the leading axis
+    r = ik.ccd(ch, targets[:1])
+    assert r.angles.shape == (1, 5) and r.positions.shape == (1, 7, 3)
+    assert r.history.shape == (int(r.iterations[0]) + 1, 1) and r.error.shape == (1,)

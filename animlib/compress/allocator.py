@@ -3,16 +3,40 @@
 From the top rate, a round robin lowers each component one step wherever the
 largest shell error of its joint's subtree (recomputed by forward kinematics
 of that subtree only, its parent's matrices being exact for the current state)
-stays within the tolerance; then a rebalancing pass raises one component (a
-root rotation buys budget for every descendant) and lowers all the others
-again while the clip shrinks. Leaf joints such as the thumbs, whose vertices
+stays within the tolerance. Leaf joints such as the thumbs, whose vertices
 sit 3 cm from them, end up with few bits; the hips with many.
+
+*Rounding search* (``rounding="search"``, the default). Rounding every value to the
+nearest code spends the error budget blindly: the tolerance is a bound on the worst
+sample, and a coarser step is refused because of a few frames where the rounding errors
+of a joint's components happen to add up. There, the lowered component's code may move
+one step up or down, alone or together with one other component of the same joint moved
+one of its own steps (the worst frames are tried first, all moves of a batch of frames in
+one vectorised forward kinematics); a frame takes the first move that brings its subtree
+within the tolerance, and the coarser step is kept when every frame of the segment fits.
+The codes stay integers on their steps, so the byte format and the decoder do not change;
+a moved code costs a slightly larger prediction residual. On the three CMU takes at 24 fps
+and 0.01 cm this stores 10.6 % fewer bytes than nearest rounding (18.6:1 → 20.8:1; at 120 fps
+31.8:1). It is a greedy form of the trellis search of rate-distortion optimised quantisation,
+with the max-norm of the shell error as the constraint.
+
+A trial refused once is not tried again until a joint it depends on (itself, its ancestors,
+its subtree) has changed: the state it was refused in has not, so neither would the answer.
+
+A rebalancing pass (``rebalance=True``) can then raise one component (a root rotation
+buys budget for every descendant) and lower all the others again while the clip shrinks.
+
+References: N. Frechette, *Animation Compression Library*, https://github.com/nfrechette/acl
+(the shell metric and the hierarchical allocation); A. Ortega, K. Ramchandran,
+"Rate-distortion methods for image and video compression", IEEE Signal Processing
+Magazine 15 (6), 1998 (choosing quantised values by their cost, not by nearness alone).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from animlib.compress.compressed import _TARGETS
+from animlib.compress.container import STEPS
 from animlib.compress.metric import shell_points
 from animlib.skeleton import _sqt_to_matrix_impl, forward_kinematics
 
@@ -33,13 +57,19 @@ class _Allocator:
     change), and a segment keeps the lower rate when the largest shell error
     of the subtree's joints over the segment's frames stays within the
     tolerance. All other joints are untouched, so the whole skeleton stays
-    within the tolerance after every accepted step.
+    within the tolerance after every accepted step. With ``search``, a frame over the
+    tolerance may move codes by one step (:meth:`_repair`).
     """
 
-    def __init__(self, skeleton, model_raw, values, comps, folded, starts, tol, distance, top):
+    def __init__(self, skeleton, model_raw, values, comps, folded, starts, tol, distance, top,
+                 search=True):
         self.sk, self.raw, self.values = skeleton, model_raw, values   # values: target -> (J, F, D)
         self.comps, self.folded, self.starts, self.tol = comps, folded, starts, tol
         self.F, self.top = model_raw.shape[0], int(top)
+        self.search = bool(search)
+        self.of_joint = {}
+        for i, (_, jj, _) in enumerate(comps):
+            self.of_joint.setdefault(jj, []).append(i)
         self.seg_of = np.searchsorted(starts, np.arange(self.F), side="right") - 1
         self.V = shell_points(shell_distance=distance).T
         J = skeleton.n_joints
@@ -55,6 +85,12 @@ class _Allocator:
                       np.array([pos[int(k)] for k in idx]), idx) for idx in lv[1:]]
             self.subtree.append((order, steps))
         self.par = par
+        # a trial of joint j reads its ancestors' model matrices and its subtree's transforms:
+        # a step refused stays refused until one of these joints changes (``changed``)
+        self.related = [np.concatenate([[j], skeleton.descendants(j), skeleton.ancestors(j)])
+                        .astype(int) for j in range(J)]
+        self.changed = np.zeros(J, int)
+        self.stamp, self.failed = 0, {}
         self.local = self._local_all()
         self.model = forward_kinematics(skeleton, self.local)
 
@@ -92,22 +128,104 @@ class _Allocator:
         cand = bits[c] > 0 if delta < 0 else bits[c] < self.top
         if not cand.any():
             return 0
+        if delta < 0 and self.failed.get(c, -1) >= self.changed[self.related[j]].max():
+            return 0                    # refused before, and nothing it depends on moved since
         tb = bits[c] + delta * cand
         x = levels_of[c][tb[self.seg_of], np.arange(self.F)]
         order, sub_model, err = self.trial(j, self._local_joint(j, (tgt, k, x)))
-        seg_err = np.maximum.reduceat(err.max(axis=1), self.starts)
+        fe = err.max(axis=1)
+        nudges = []
+        if delta < 0 and self.search:
+            bad = (fe > self.tol) & cand[self.seg_of]
+            if bad.any():
+                x, fe, sub_model, nudges = self._repair(c, bits, tb, x, fe, sub_model, bad)
+        seg_err = np.maximum.reduceat(fe, self.starts)
         ok = cand & (seg_err <= self.tol)
         if ok.any():
             bits[c, ok] += delta
             fm = ok[self.seg_of]
             self.values[tgt][j][fm, k] = x[fm]
+            for t2, k2, fr, val in nudges:
+                keep = fm[fr]
+                self.values[t2][j][fr[keep], k2] = val[keep]
             self.local[fm, j] = self._local_joint(j)[fm]
             self.model[np.ix_(fm, order)] = sub_model[fm]
+            self.stamp += 1
+            self.changed[j] = self.stamp
+        elif delta < 0:
+            self.failed[c] = self.stamp
         return int(ok.sum())
 
-    def _lower(self, bits, levels_of, seq, max_rounds):
+    def _trial_frames(self, j, local_j, fr):
+        """:meth:`trial` on the frames ``fr`` only: their subtree model matrices and errors."""
+        order, steps = self.subtree[j]
+        p = self.par[j]
+        sub = np.empty((len(fr), len(order), 4, 4))
+        sub[:, 0] = local_j if p < 0 else self.model[fr, p] @ local_j
+        loc = self.local[fr]
+        for pi, ii, idx in steps:
+            sub[:, ii] = sub[:, pi] @ loc[:, idx]
+        d = (self.raw[fr][:, order] - sub)[..., :3, :] @ self.V
+        return sub, np.sqrt((d * d).sum(axis=-2)).max(axis=-1).max(axis=-1)
+
+    def _repair(self, c, bits, tb, x, fe, sub_model, bad):
+        """Frames over the tolerance after lowering component ``c``: try its code one step up
+        or down, then with one other component of the joint moved one of its own steps too;
+        a frame keeps the first choice within the tolerance. Returns the new values of ``c``,
+        the frame errors, the subtree's model matrices and the other components' moves
+        ``(target, component, frames, values)``."""
+        tgt, j, k = self.comps[c]
+        fr = np.flatnonzero(bad)
+        base = {t: self.values[t][j][fr].copy() for t in _TARGETS}
+        base[tgt][:, k] = x[fr]
+        own = STEPS[tb[self.seg_of[fr]]]
+        others = [(c2, *self.comps[c2][::2]) for c2 in self.of_joint[j] if c2 != c]
+        options = [((tgt, k, s * own),) for s in (1, -1)]
+        for c2, t2, k2 in others:
+            st = STEPS[bits[c2, self.seg_of[fr]]]
+            for s2 in (1, -1):
+                options += [((t2, k2, s2 * st),)] + [((tgt, k, s * own), (t2, k2, s2 * st))
+                                                     for s in (1, -1)]
+        x, fe, sub_model = x.copy(), fe.copy(), sub_model.copy()
+        O = len(options)
+        delta = {t: np.zeros((O, len(fr), base[t].shape[1])) for t in _TARGETS}
+        for o, opt in enumerate(options):
+            for t2, k2, dx in opt:
+                delta[t2][o, :, k2] += dx
+        seg = self.seg_of[fr]
+        dead = np.zeros(len(self.starts), bool)
+        todo = np.argsort(-fe[fr], kind="stable")           # the worst frames first
+        picks = {}
+        while len(todo):
+            todo = todo[~dead[seg[todo]]]
+            batch, todo = todo[:8], todo[8:]
+            if not len(batch):
+                break
+            n = len(batch)
+            v = {t: (base[t][batch][None] + delta[t][:, batch]).reshape(O * n, -1)
+                 for t in _TARGETS}
+            rot = _unfold(v["rotation"][:, 1:]) if self.folded[j] else v["rotation"]
+            local = _sqt_to_matrix_impl(v["scale"], rot, v["translation"])
+            sm, e = self._trial_frames(j, local, np.tile(fr[batch], O))
+            fixed = (e <= self.tol).reshape(O, n)
+            dead[seg[batch[~fixed.any(axis=0)]]] = True
+            for i in np.flatnonzero(fixed.any(axis=0)):
+                o = int(fixed[:, i].argmax())                 # the first option that fits
+                f, row = fr[batch[i]], o * n + i
+                x[f], fe[f], sub_model[f] = v[tgt][row, k], e[row], sm[row]
+                picks[int(batch[i])] = (o, row, v)
+        moved = []
+        for _, t2, k2 in others:
+            hit = [(fr[b], v[t2][row, k2]) for b, (o, row, v) in picks.items()
+                   if any(m[0] == t2 and m[1] == k2 for m in options[o])]
+            if hit:
+                moved.append((t2, k2, np.array([h[0] for h in hit]),
+                              np.array([h[1] for h in hit])))
+        return x, fe, sub_model, moved
+
+    def _lower(self, bits, levels_of, seq, max_rounds, delta=-1):
         for _ in range(max_rounds):   # each round lowers every component by at most one step
-            if not sum(self._step(c, -1, bits, levels_of) for c in seq):
+            if not sum(self._step(c, delta, bits, levels_of) for c in seq):
                 break
 
     def _snapshot(self):
@@ -116,6 +234,7 @@ class _Allocator:
 
     def _restore(self, snap):
         vals, self.local, self.model = snap
+        self.failed.clear()
         for k, v in vals.items():
             self.values[k][:] = v
 

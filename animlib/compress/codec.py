@@ -31,12 +31,14 @@ from animlib.skeleton import Pose, Skeleton
 __all__ = ["compress"]
 
 _METHODS = ("segments", "keys", "auto")
+_ROUNDINGS = ("search", "nearest")
 
 
 def compress(clip, pose: Pose | None = None, fps: float | None = None, *,
              tolerance: float = 1e-4, shell_distance: float = SHELL_DISTANCE, name: str = "",
-             method: str = "segments", segment: int = SEGMENT_FRAMES, rebalance: bool = True,
-             max_rounds: int = 8, workers: int | None = None, progress=True):
+             method: str = "segments", segment: int = SEGMENT_FRAMES, rebalance: bool = False,
+             rounding: str = "search", max_rounds: int = 8, workers: int | None = None,
+             progress=True):
     """Compress a densely sampled clip (or a list of them) within a shell-error tolerance.
 
     Parameters
@@ -66,8 +68,16 @@ def compress(clip, pose: Pose | None = None, fps: float | None = None, *,
         Frames per segment of the ``"segments"`` method, 2 .. 1024
         (:data:`SEGMENT_FRAMES` by default).
     rebalance : bool
-        Second stage of the ``"segments"`` bit allocation (a few percent smaller, about
-        three times slower); off for quick sweeps.
+        Second stage of the ``"segments"`` bit allocation: refine one component, coarsen
+        the others again, keep it while the clip shrinks (about 1.5 times slower). Off by
+        default: with the rounding search it no longer pays (the three CMU takes at 24 fps:
+        11 988 bytes with it, 11 986 without).
+    rounding : {"search", "nearest"}
+        How the ``"segments"`` method rounds values to codes: ``"nearest"`` rounds every
+        value to its nearest code; ``"search"`` (default) lets the codes of the frames that
+        stop a coarser step move one step from the nearest where that keeps the frame within
+        the tolerance (:mod:`animlib.compress.allocator`; 10.6 % smaller on the CMU takes
+        at 24 fps, two to three times slower). The byte format is the same.
     max_rounds : int
         Tightening rounds of the ``"keys"`` method.
     workers : int, optional
@@ -90,8 +100,8 @@ def compress(clip, pose: Pose | None = None, fps: float | None = None, *,
     ------
     ValueError
         On a pose that does not match the skeleton, fewer than 2 frames, a non-positive
-        tolerance, shell distance or fps, an unknown method, a segment outside 2..1024,
-        or a bad list item or worker count.
+        tolerance, shell distance or fps, an unknown method or rounding, a segment outside
+        2..1024, or a bad list item or worker count.
 
     Notes
     -----
@@ -105,7 +115,8 @@ def compress(clip, pose: Pose | None = None, fps: float | None = None, *,
     report : compress a set of clips and tabulate them.
     """
     options = dict(tolerance=tolerance, shell_distance=shell_distance, method=method,
-                   segment=segment, rebalance=rebalance, max_rounds=max_rounds)
+                   segment=segment, rebalance=rebalance, rounding=rounding,
+                   max_rounds=max_rounds)
     if isinstance(clip, (list, tuple)):
         if pose is not None or fps is not None:
             raise ValueError("pose, fps: give them inside the list's items")
@@ -121,7 +132,7 @@ def compress(clip, pose: Pose | None = None, fps: float | None = None, *,
 
 
 def _compress_one(skeleton, pose, fps, *, tolerance, shell_distance, name, method, segment,
-                  rebalance, max_rounds) -> CompressedClip:
+                  rebalance, rounding, max_rounds) -> CompressedClip:
     if not isinstance(skeleton, Skeleton):
         raise ValueError(f"skeleton: expected a Skeleton, got {type(skeleton).__name__}")
     if not isinstance(pose, Pose) or len(pose.shape) != 1 or pose.n_joints != skeleton.n_joints:
@@ -135,6 +146,8 @@ def _compress_one(skeleton, pose, fps, *, tolerance, shell_distance, name, metho
             raise ValueError(f"{nm}: expected a positive number, got {val!r}")
     if method not in _METHODS:
         raise ValueError(f"method: expected 'segments', 'keys' or 'auto', got {method!r}")
+    if rounding not in _ROUNDINGS:
+        raise ValueError(f"rounding: expected 'search' or 'nearest', got {rounding!r}")
     if int(segment) != segment or not 2 <= segment <= MAX_SEGMENT:
         raise ValueError(f"segment: expected an integer in 2..{MAX_SEGMENT}, got {segment!r}")
     if int(max_rounds) != max_rounds or max_rounds < 1:
@@ -147,7 +160,7 @@ def _compress_one(skeleton, pose, fps, *, tolerance, shell_distance, name, metho
                                   int(max_rounds)))
     if method in ("auto", "segments"):
         data = _compress_segments(skeleton, pose, fps, tolerance, shell_distance, name,
-                                  int(segment), bool(rebalance))
+                                  int(segment), bool(rebalance), rounding)
         c = decompress(data, skeleton)                # measured on what the bytes decode to
         out.append(_measured(c, skeleton, pose, shell_distance=shell_distance))
     ok = [c for c in out if c.max_error <= tolerance]

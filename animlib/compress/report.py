@@ -93,7 +93,8 @@ class Report:
 
 def report(items: Iterable[tuple[str, Skeleton, Pose, float]], *, tolerance: float = 1e-4,
            shell_distance: float = SHELL_DISTANCE, method: str = "segments",
-           segment: int = SEGMENT_FRAMES, rebalance: bool = True, max_rounds: int = 8,
+           segment: int = SEGMENT_FRAMES, rebalance: bool = False, rounding: str = "search",
+           max_rounds: int = 8,
            progress: Callable[[int, int], None] | None = None, workers: int = 1,
            ) -> tuple[Report, list[CompressedClip]]:
     """Compress a set of clips and report sizes and shell errors.
@@ -104,7 +105,7 @@ def report(items: Iterable[tuple[str, Skeleton, Pose, float]], *, tolerance: flo
         Dense clips (``pose`` of frame shape ``(F,)`` at ``fps`` frames per second).
     tolerance, shell_distance : float
         As in :func:`compress`, in each skeleton's length unit.
-    method, segment, rebalance, max_rounds
+    method, segment, rebalance, rounding, max_rounds
         As in :func:`compress`.
     progress : callable, optional
         Called as ``progress(done, total)`` after each clip (``done`` = 1 …
@@ -128,8 +129,9 @@ def report(items: Iterable[tuple[str, Skeleton, Pose, float]], *, tolerance: flo
     items = list(items)
     comp = compress([(sk, pose, fps, name) for name, sk, pose, fps in items] if items else [],
                     tolerance=tolerance, shell_distance=shell_distance, method=method,
-                    segment=segment, rebalance=rebalance, max_rounds=max_rounds,
-                    workers=workers, progress=progress if progress is not None else False)
+                    segment=segment, rebalance=rebalance, rounding=rounding,
+                    max_rounds=max_rounds, workers=workers,
+                    progress=progress if progress is not None else False)
     rows, errs = [], []
     for (name, *_), c in zip(items, comp, strict=True):
         errs.append(c.errors.ravel())

@@ -17,7 +17,9 @@ variable bit rates per track and segment):
    apart) chosen per component and segment of :data:`SEGMENT_FRAMES` frames;
    no range is stored (a value is ``code · step``).
 3. The steps come from a greedy search through the hierarchy
-   (:mod:`animlib.compress.allocator`) against the measured shell error.
+   (:mod:`animlib.compress.allocator`) against the measured shell error; where a few
+   frames stop a coarser step, their codes may move one step from the nearest
+   (the *rounding search*).
 4. Each segment's integer codes are stored in the cheapest of six formats:
    prediction residuals of order 0, 1 or 2 (continued across segments) with one
    fixed width or Golomb-Rice coded (:mod:`animlib.compress.entropy`), less a
@@ -48,9 +50,10 @@ __all__ = ["SEGMENT_FRAMES", "SEGMENT_STEPS"]
 
 #: frames per segment of the ``"segments"`` method: the unit of a step and a value
 #: format. Much longer than ACL's 16 because a segment's step, format and coding
-#: parameters are paid for less often: the three CMU takes at 24 fps, 0.01 cm,
-#: rebalance off: 16 frames → 16.2:1, 32 → 17.4:1, 256 → 18.6:1 (the steps
-#: adapt less over time, but the headers cost more than that buys).
+#: parameters are paid for less often: the three CMU takes at 0.01 cm, 24 fps: 16 frames
+#: → 17.8:1, 32 → 19.2:1, 64 → 20.3:1, 256 → 20.8:1; 120 fps: 64 → 30.7:1, 128 → 31.5:1,
+#: 256 → 31.8:1, 512 → 31.4:1 (the steps adapt less over time, but the headers cost more
+#: than that buys).
 SEGMENT_FRAMES = 256
 #: quantisation step per rate index (:data:`animlib.compress.container.STEPS`): codes are
 #: ``round(value / step)``, values ``code · step``; the finest rate is the allocator's start.
@@ -126,7 +129,7 @@ def _segment_costs(codes, starts, segment):
 
 
 def _compress_segments(skeleton: Skeleton, pose: Pose, fps, tolerance, shell_distance, name,
-                       segment=SEGMENT_FRAMES, rebalance=True) -> bytes:
+                       segment=SEGMENT_FRAMES, rebalance=False, rounding="search") -> bytes:
     """Uniformly sampled streams, one range per component, hierarchical bit allocation;
     returns the clip's byte string (:mod:`animlib.compress.container`)."""
     F, J = pose.shape[0], pose.n_joints
@@ -179,7 +182,6 @@ def _compress_segments(skeleton: Skeleton, pose: Pose, fps, tolerance, shell_dis
                 else:
                     comps.append((tgt, int(j), k))
     model_raw = forward_kinematics(skeleton, pose)
-    C = len(comps)
     seg_of = np.searchsorted(starts, np.arange(F), side="right") - 1
     base = {k: v.copy() for k, v in values.items()}
 
@@ -191,9 +193,11 @@ def _compress_segments(skeleton: Skeleton, pose: Pose, fps, tolerance, shell_dis
         for (t, j, k), lv in zip(comps, levels_of, strict=True):
             vals[t][j][:, k] = lv[-1]                                    # start: the top rate
         alloc = _Allocator(skeleton, model_raw, vals, comps, folded, starts,
-                           tolerance * (1 - 1e-9), shell_distance, top=len(SEGMENT_STEPS) - 1)
+                           tolerance * (1 - 1e-9), shell_distance, top=len(SEGMENT_STEPS) - 1,
+                           search=rounding == "search")
         bits = alloc.run(levels_of, cost, rebalance=None if rebalance else 0)
-        chosen = codes[np.arange(C)[:, None], bits[:, seg_of], np.arange(F)[None]]
+        chosen = np.stack([np.round(alloc.values[t][j][:, k] / SEGMENT_STEPS[bits[c, seg_of]])
+                           for c, (t, j, k) in enumerate(comps)]).astype(np.int64)
         return bits, chosen
 
     def write(bits, chosen):

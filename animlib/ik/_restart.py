@@ -43,16 +43,17 @@ def _check_restarts(restarts):
     return int(restarts)
 
 
-def slow(err, err_w, tol):
+def slow(err, err_w, tol, horizon=HORIZON):
     """Whether a solve at error ``err`` that had ``err_w`` :data:`WINDOW` iterations ago
-    is stalled: ``ln(err / tol) > HORIZON · ln(err_w / err)`` (no progress, or too little
-    to reach ``tol`` within ``HORIZON`` more windows). Floats or arrays."""
+    is stalled: ``ln(err / tol) > horizon · ln(err_w / err)`` (no progress, or too little
+    to reach ``tol`` within ``horizon`` more windows, default :data:`HORIZON`). Floats or
+    arrays."""
     tol = max(tol, 1e-12)
     if isinstance(err, float):
-        return err > tol and (err >= err_w or math.log(err / tol) > HORIZON * math.log(err_w / err))
+        return err > tol and (err >= err_w or math.log(err / tol) > horizon * math.log(err_w / err))
     with np.errstate(divide="ignore", invalid="ignore"):
         return (err > tol) & ((err >= err_w) | (np.log(err / tol)
-                                               > HORIZON * np.log(err_w / np.maximum(err, 1e-300))))
+                                               > horizon * np.log(err_w / np.maximum(err, 1e-300))))
 
 
 @functools.lru_cache(maxsize=64)

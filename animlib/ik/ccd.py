@@ -5,9 +5,11 @@ import math
 
 import numpy as np
 
+from animlib._validate import as_float_array
+
 from ._kernels import _cross, _dot, _norm
-from ._restart import RESTARTS, WINDOW, _check_restarts, hopeless, slow, start_poses
-from ._skeleton import _batch, _check_iter, _positions, _result, _setup
+from ._restart import HORIZON, RESTARTS, WINDOW, _check_restarts, hopeless, slow, start_poses
+from ._skeleton import _batch, _check_iter, _leave_singular, _result, _setup
 from .chain import project_angle
 from .result import IKResult
 
@@ -15,6 +17,10 @@ __all__ = ["ccd", "ccd_step"]
 
 _OMEGAS = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
 _OMEGA_COL = np.array(_OMEGAS)[:, None]
+#: A pose replaces the best one seen only when its error is smaller by more than rounding
+#: (or within the tolerance): ties between attempts that reach the same pose (an unreachable
+#: target, a DOF that cannot move the effector) go to the first, in a batch and alone alike.
+_BETTER = 1.0 - 1e-12
 
 
 def ccd_step(pivot, axis, effector, target):
@@ -64,6 +70,62 @@ def _wrap_clip(x, lo, hi, full, mode):
 
 def _limit_mode(full):
     return "wrap" if full.all() else "clip" if not full.any() else "mixed"
+
+
+#: Anderson's least squares uses a difference column only when it is not (nearly) zero
+#: against the sweep's change, two columns only when they are not (nearly) parallel.
+_AA_TINY, _AA_PARALLEL = 1e-20, 1e-12
+
+
+def _anderson_one(new, f, g1, f1, dg2, df2, n):
+    """:func:`_anderson` for one solve on Python floats (lists of the m angles): the
+    candidate (or ``None`` without a usable column) and this sweep's columns."""
+    pi, two_pi = math.pi, 2.0 * math.pi
+    dg = [(new[k] - g1[k] + pi) % two_pi - pi for k in range(len(new))]
+    df = [f[k] - f1[k] for k in range(len(new))]
+    a11 = a12 = a22 = b1 = b2 = ff = 0.0
+    for x, y, z in zip(df, df2, f, strict=True):
+        a11 += x * x
+        a12 += x * y
+        a22 += y * y
+        b1 += x * z
+        b2 += y * z
+        ff += z * z
+    if n < 1 or not a11 > _AA_TINY * ff:
+        return None, dg, df
+    det = a11 * a22 - a12 * a12
+    if n >= 2 and a22 > _AA_TINY * ff and det > _AA_PARALLEL * a11 * a22:
+        g_1, g_2 = (a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
+    else:
+        g_1, g_2 = b1 / a11, 0.0
+    return [new[k] - g_1 * dg[k] - g_2 * dg2[k] for k in range(len(new))], dg, df
+
+
+def _anderson(new, f, g1, f1, dg2, df2, n):
+    """Anderson acceleration (type II, memory 2) of the sweep as a fixed-point map G, for
+    a batch: rows (nb, m) of this sweep's pose ``new = G(x)`` and change ``f = new − x``,
+    the previous sweep's ``g1``, ``f1`` and difference columns ``dg2``, ``df2``; ``n``
+    (nb,) the columns available (0 after a (re)start). Returns the candidate (nb, m)
+    (``new`` where there is no usable column), ``ok`` (nb,) and this sweep's columns.
+
+    With ΔF = [f − f₁, f₁ − f₂] and ΔG = [G(x) − G(x₁), G(x₁) − G(x₂)] (angles wrapped),
+    γ = argmin |f − ΔF γ| and the candidate is ``G(x) − ΔG γ`` (D. G. Anderson, J. ACM
+    12(4), 1965; H. F. Walker, P. Ni, SIAM J. Numer. Anal. 49(4), 2011): the secant step
+    that CCD's zigzag across a narrow valley (a DOF's change alternating in sign) and its
+    creep along it call for, where a line search along one sweep's change gains little.
+    """
+    dg = np.mod(new - g1 + np.pi, 2.0 * np.pi) - np.pi
+    df = f - f1
+    a11, a12, a22 = _dot(df, df), _dot(df, df2), _dot(df2, df2)
+    b1, b2, ff = _dot(df, f), _dot(df2, f), _dot(f, f)
+    det = a11 * a22 - a12 * a12
+    ok = (n >= 1) & (a11 > _AA_TINY * ff)
+    two = ok & (n >= 2) & (a22 > _AA_TINY * ff) & (det > _AA_PARALLEL * a11 * a22)
+    d2 = np.where(two, det, 1.0)
+    g_1 = np.where(two, (a22 * b1 - a12 * b2) / d2, b1 / np.where(ok, a11, 1.0))
+    g_2 = np.where(two, (a11 * b2 - a12 * b1) / d2, 0.0)
+    cand = new - np.where(ok, g_1, 0.0)[:, None] * dg - g_2[:, None] * dg2
+    return cand, ok, dg, df
 
 
 class _ArrayOps:
@@ -154,38 +216,111 @@ def _ccd_sweep(th, e, pivots, axes, target, lo, hi, full, damping, max_step, ops
     return ex, ey, ez
 
 
-def _ccd_one(chain, th, t, tol, max_iter, damping, max_step, accelerate, limits, restarts,
-             far, C):
-    """:func:`ccd` for one target on Python floats, from angles ``th`` with frames ``C``:
-    the best angles (m,) and their frames, iterations, history, restarts."""
-    lo, hi, full = limits
-    fa = np.array(full, dtype=bool)
-    lim_a = (chain.lower, chain.upper, fa, _limit_mode(fa))
+def _horizon(left):
+    """The stall test's horizon (windows) with ``left`` sweeps of the budget to go: a
+    slow but steady attempt is not abandoned while, at its rate, it would still reach
+    the tolerance within the budget (at least :data:`~animlib.ik._restart.HORIZON`
+    windows): CCD near a limit creeps, and a restart costs it its progress."""
+    return max(HORIZON, left / WINDOW)
+
+
+def _straight_singular(P, e, t, eps):
+    """:func:`~animlib.ik._skeleton._leave_singular`'s test on Python floats: the DOF
+    pivots ``P`` and effector ``e`` on one line, the target ``t`` on it but not reached."""
+    p0 = P[0]
+    lx, ly, lz = e[0] - p0[0], e[1] - p0[1], e[2] - p0[2]
+    ln = math.sqrt(lx * lx + ly * ly + lz * lz)
+    if not ln > eps:
+        return False
+    ux, uy, uz = lx / ln, ly / ln, lz / ln
+    for dx, dy, dz in ([p[0] - p0[0], p[1] - p0[1], p[2] - p0[2]] for p in P[1:] + [t]):
+        if math.hypot(dy * uz - dz * uy, dz * ux - dx * uz, dx * uy - dy * ux) > eps:
+            return False
+    return math.dist(e, t) > eps
+
+
+def _ccd_single(chain, t, th, tol, max_iter, damping, max_step, accelerate, restarts, prob,
+                lead=(), C=None):
+    """:func:`ccd` for one target ``t`` (3,) from one start ``th`` (m,), both validated: the
+    batch path's set-up (unless the start's frames ``C`` are given: set up already), sweeps
+    and result on Python floats and the chain's cached constants (numpy's fixed cost per
+    call would dominate a batch of one); the result has the leading shape ``lead``."""
+    sc = chain._scalars
+    tt = t.tolist()
+    if C is None:
+        th = [min(max(x, a), b) for x, a, b in zip(th.tolist(), sc.lower, sc.upper, strict=True)]
+        # the default start (the rest pose) has its frames cached on the chain
+        C = sc.zero_frames if th == sc.zero_list else chain._frames(np.array(th))
+        e = (C[-1, :3, :] @ sc.end_column).tolist()
+        if th and _straight_singular(C[1:, :3, 3].tolist(), e, tt,
+                                     1e-9 * max(chain.reach, 1e-300)):
+            th, C = _leave_singular(chain, t, np.array(th))
+            th = th.tolist()
+            e = (C[-1, :3, :] @ sc.end_column).tolist()
+    else:
+        th = th.tolist()
+        e = (C[-1, :3, :] @ sc.end_column).tolist()
+    far = math.dist(tt, sc.root) > chain.reach + tol
+    th1, C1, it, hist, used = _ccd_one(chain, th, C, e, tt, tol, max_iter, damping, max_step,
+                                       accelerate, restarts, far)
+    th2 = [min(max(x, a), b) for x, a, b in zip(th1, sc.lower, sc.upper, strict=True)]
+    angles = np.array(th2)
+    if th2 != th1:                           # (never: every pose tried is within)
+        C1 = chain._frames(angles)
+    pos = np.empty((chain.n_joints + 1, 3))
+    pos[:-1] = np.einsum("nij,nj->ni", C1[chain._H_joint, :3, :], chain._H[:, :, 3])
+    pos[-1] = C1[-1, :3, :] @ sc.end_column
+    ex, ey, ez = pos[-1].tolist()
+    err = np.float64(math.sqrt((ex - tt[0]) ** 2 + (ey - tt[1]) ** 2 + (ez - tt[2]) ** 2))
+    it, hist, used = np.array(it), np.array(hist), np.array(used)
+    if lead:
+        angles, pos, err = angles.reshape(lead + angles.shape), pos.reshape(lead + pos.shape), \
+            np.reshape(err, lead)
+        it, hist, used = it.reshape(lead), hist.reshape((-1,) + lead), used.reshape(lead)
+    res = IKResult(angles=angles, positions=pos, error=err, iterations=it, converged=err <= tol,
+                   history=hist, chain=chain, restarts=used)
+    return prob.finish(res) if prob is not None else res
+
+
+def _ccd_one(chain, th, C, e, t, tol, max_iter, damping, max_step, accelerate, restarts, far):
+    """The sweeps of :func:`_ccd_single` on Python floats, from angles ``th`` (list) with
+    frames ``C`` and effector ``e``: the best angles and their frames, iterations,
+    history (lists of floats but the frames), restarts. The same arithmetic as the batch
+    path of :func:`ccd`."""
+    sc = chain._scalars
+    lo, hi, full = sc.lower, sc.upper, sc.full
+    lim_a = (chain.lower, chain.upper, sc.full_array,
+             "wrap" if all(full) else "mixed" if any(full) else "clip")
     two_pi, pi = 2.0 * math.pi, math.pi
     m = len(lo)
-    H = chain._H_end[:, 3]
-    tt = t.tolist()
-    th = th.tolist()
-    e = chain._effector(C).tolist()
+    H = sc.end_column
+    tx, ty, tz = t
     hist = []
     it = used = 0
     best_err, best_th, best_C = math.inf, th, C
     recent = []                            # this attempt's errors (stall test)
+    n_aa, g1, f1, dg2, df2 = 0, th, [0.0] * m, [0.0] * m, [0.0] * m   # Anderson's memory
     for sweep in range(max_iter + 1):
-        err = math.sqrt((e[0] - tt[0]) ** 2 + (e[1] - tt[1]) ** 2 + (e[2] - tt[2]) ** 2)
-        if err < best_err:
+        err = math.sqrt((e[0] - tx) ** 2 + (e[1] - ty) ** 2 + (e[2] - tz) ** 2)
+        if err < best_err * _BETTER or not err > tol:
             best_err, best_th, best_C = err, th, C
         if (used < restarts and not far and len(recent) >= WINDOW
-                and slow(err, recent[-WINDOW], tol)):
+                and slow(err, recent[-WINDOW], tol, _horizon(max_iter - sweep))):
             # stalled: no progress over the window; restart from the next start pose
             used += 1
-            th = (start_poses(chain.lower, chain.upper, used).tolist()
-                  if used < restarts or restarts < 2 else best_th)
+            if used < restarts or restarts < 2:
+                start = start_poses(chain.lower, chain.upper, used).tolist()
+                for k in sc.inert:             # DOFs that cannot move the effector stay
+                    start[k] = th[k]
+                th = start
+            else:
+                th = best_th
             recent = []
+            n_aa = 0
             C = chain._frames(np.array(th))
-            e = chain._effector(C).tolist()
-            err = math.sqrt((e[0] - tt[0]) ** 2 + (e[1] - tt[1]) ** 2 + (e[2] - tt[2]) ** 2)
-            if err < best_err:
+            e = (C[-1, :3, :] @ H).tolist()
+            err = math.sqrt((e[0] - tx) ** 2 + (e[1] - ty) ** 2 + (e[2] - tz) ** 2)
+            if err < best_err * _BETTER or not err > tol:
                 best_err, best_th, best_C = err, th, C
         recent.append(err)
         hist.append(err)
@@ -194,25 +329,33 @@ def _ccd_one(chain, th, t, tol, max_iter, damping, max_step, accelerate, limits,
         it += 1
         piv, axs = chain._pivots_axes(C)
         new = list(th)
-        e = _ccd_sweep(new, e, piv.tolist(), axs.tolist(), tt, lo, hi, full, damping,
+        e = _ccd_sweep(new, e, piv.tolist(), axs.tolist(), t, lo, hi, full, damping,
                        max_step, _ScalarOps)
         if accelerate:
-            # the pattern move of the batch path (a line search along the sweep's change)
-            rows = np.empty((len(_OMEGAS) + 1, m))
+            # the pattern move and the Anderson candidate of the batch path
+            f = [(new[k] - th[k] + pi) % two_pi - pi for k in range(m)]
+            cand, dg, df = _anderson_one(new, f, g1, f1, dg2, df2, n_aa)
+            n_aa, g1, f1, dg2, df2 = min(n_aa + 1, 2), new, f, dg, df
+            rows = np.empty((len(_OMEGAS) + (1 if cand is None else 2), m))
             rows[0] = new
-            delta = np.mod(rows[0] - np.array(th) + pi, two_pi) - pi
-            rows[1:] = _wrap_clip(rows[0] + _OMEGA_COL * delta, *lim_a)
+            rows[1:len(_OMEGAS) + 1] = rows[0] + _OMEGA_COL * np.array(f)
+            if cand is not None:
+                rows[-1] = cand
+            rows[1:] = _wrap_clip(rows[1:], *lim_a)
             Cc = chain._frames(rows)
-            E = Cc[:, -1, :3, :] @ H
-            D = E - t
-            j = int(np.argmin(np.einsum("ij,ij->i", D, D)))
-            th, C, e = rows[j].tolist(), Cc[j], E[j].tolist()
+            E = (Cc[:, -1, :3, :] @ H).tolist()
+            j, best = 0, math.inf                  # the first of the closest (as argmin)
+            for i, (x, y, z) in enumerate(E):
+                d = (x - tx) ** 2 + (y - ty) ** 2 + (z - tz) ** 2
+                if d < best:
+                    j, best = i, d
+            th, C, e = rows[j].tolist(), Cc[j], E[j]
             continue
         th = new
         C = chain._frames(np.array(th))
-        e = chain._effector(C).tolist()
+        e = (C[-1, :3, :] @ H).tolist()
     hist[-1] = best_err                    # the returned pose's error
-    return np.array(best_th), best_C, it, np.array(hist), used
+    return best_th, best_C, it, hist, used
 
 
 def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_offset=None,
@@ -231,17 +374,20 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
 
     CCD can settle in a pose that is no solution (a folded chain: a DOF at 0 with
     its neighbour at π, where every one-angle turn only makes things worse): a
-    solve that, at the rate of its last 6 sweeps, would not reach ``tol`` within
-    60 more (or did not progress at all) *stalls* and
-    restarts from the next of a fixed sequence of start poses spread over the
-    joint limits (:mod:`animlib.ik._restart`; TRAC-IK's remedy, Beeson & Ames
-    2015), up to ``restarts`` times; the last restart resumes the best pose seen
-    and runs to ``max_iter``; the best pose seen is returned. A target
-    farther than the chain's reach is not restarted (the stretched pose is the
-    answer). Every pose tried lies within the limits, exactly.
+    solve that, at the rate of its last 6 sweeps, would reach ``tol`` neither
+    within 60 more nor within the sweeps left of ``max_iter`` (or did not progress
+    at all) *stalls* and restarts from the next of a fixed sequence of start poses
+    spread over the joint limits (:mod:`animlib.ik._restart`; TRAC-IK's remedy,
+    Beeson & Ames 2015), up to ``restarts`` times; the last restart resumes the
+    best pose seen and runs to ``max_iter``; the best pose seen is returned (of
+    poses whose errors differ only by rounding, the first). DOFs that cannot move
+    the effector in any pose (a twist about the last bone) keep their angle in a
+    restart. A target farther than the chain's reach is not restarted (the
+    stretched pose is the answer). Every pose tried lies within the limits, exactly.
     A single target runs the same arithmetic on Python floats (numpy's fixed cost
-    per call would dominate a batch of one), so one call per target gives the
-    batch's iterations and angles (to rounding).
+    per call would dominate a batch of one; the chain's constants, such as its
+    limits and the rest pose's frames, are computed once per chain), so one call
+    per target gives the batch's iterations and angles (to rounding).
 
     Parameters
     ----------
@@ -286,7 +432,12 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
         evaluated in one forward-kinematics call and the best of them and the
         sweep's pose is kept, so a sweep never loses what CCD gained. Near full
         extension plain CCD creeps; this cuts its long tail of sweeps
-        (on the benchmark chain the worst case from ~2000 to ~100). ``False``
+        (on the benchmark chain the worst case from ~2000 to ~100). One more
+        candidate joins them from the second sweep of an attempt on: Anderson
+        acceleration (memory 2) of the sweep as a fixed-point map (D. G. Anderson,
+        J. ACM 12(4), 1965), a secant step from the last three sweeps that cuts the
+        zigzag of CCD across a narrow valley (a DOF's change alternating in sign),
+        where the line along one sweep's change gains little. ``False``
         gives the textbook CCD (and, by default, no restarts).
     restarts : int, optional
         Largest number of restarts per solve after a stall (default 12, or 0 with
@@ -310,6 +461,9 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
       and Automation 7(4), 1991 (CCD).
     - R. Hooke, T. A. Jeeves, "'Direct search' solution of numerical and statistical
       problems", J. ACM 8(2), 1961 (the pattern move).
+    - D. G. Anderson, "Iterative procedures for nonlinear integral equations", J. ACM
+      12(4), 1965; H. F. Walker, P. Ni, "Anderson acceleration for fixed-point
+      iterations", SIAM J. Numer. Anal. 49(4), 2011 (the secant candidate).
     - P. Beeson, B. Ames, "TRAC-IK: An open-source library for improved solving of
       generic inverse kinematics", IEEE-RAS Humanoids 2015 (restarts on a stall).
 
@@ -332,29 +486,28 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
     if restarts is None:
         restarts = RESTARTS if accelerate else 0
     restarts = _check_restarts(restarts)
-    t, th, lead, C0 = _batch(chain, target, theta, frames=True)
     m = chain.n_dofs
+    t = as_float_array(target, "target", trailing=(3,))
+    if t.ndim == 1:
+        th = chain._scalars.zero if theta is None else chain.check_angles(theta)
+        if th.ndim == 1:
+            # one solve: the sweeps run on Python floats (numpy's fixed cost per call
+            # would dominate a batch of one); the same arithmetic as the batch path
+            return _ccd_single(chain, t, th, tol, max_iter, damping, max_step, accelerate,
+                               restarts, prob)
+    t, th, lead, C0 = _batch(chain, t, theta, frames=True)
     tf = t.reshape(-1, 3)
     n_solves = tf.shape[0]
     thf = th.reshape(n_solves, m)
     C0 = C0.reshape(n_solves, m + 1, 4, 4)
+    if n_solves == 1:
+        return _ccd_single(chain, tf[0], thf[0], tol, max_iter, damping, max_step, accelerate,
+                           restarts, prob, lead, C0[0])
     far = hopeless(chain, tf, tol)
+    inert = chain._scalars.inert
     lo, hi = chain.lower, chain.upper
     fulla = (hi - lo) >= 2.0 * np.pi - 1e-12
     limits = (lo.tolist(), hi.tolist(), fulla.tolist())
-    if n_solves == 1:
-        # one solve: the sweeps run on Python floats (numpy's fixed cost per call
-        # would dominate a batch of one); the same arithmetic as the batch path
-        th1, C1, it, hist, used = _ccd_one(chain, thf[0], tf[0], tol, max_iter, damping,
-                                           max_step, accelerate, limits, restarts,
-                                           bool(far[0]), C0[0])
-        th2 = np.clip(th1, lo, hi)                # (a no-op: every pose tried is within)
-        f = None if not np.array_equal(th1, th2) else \
-            {k: v.reshape(lead + v.shape[1:]) for k, v in _positions(chain, C1[None]).items()}
-        res = _result(chain, th2.reshape(lead + (m,)), t, np.reshape(it, lead),
-                      hist.reshape((-1,) + lead), tol, prob, f=f)
-        res.restarts = np.reshape(used, lead)
-        return res
     err = np.zeros(n_solves)
     iters = np.zeros(n_solves, dtype=np.int64)
     used = np.zeros(n_solves, dtype=np.int64)
@@ -362,6 +515,10 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
     ring = np.zeros((n_solves, WINDOW))                # its last WINDOW errors
     best_err = np.full(n_solves, np.inf)
     best_th = thf.copy()
+    # Anderson's memory per solve: columns available, the last sweep's pose and change,
+    # its difference columns
+    n_aa = np.zeros(n_solves, dtype=np.int64)
+    g_aa, f_aa, dg_aa, df_aa = (np.zeros((n_solves, m)) for _ in range(4))
     hist = []
     idx = np.arange(n_solves)              # the solves still running (compacted batch)
     sub, tt = thf, tf
@@ -372,21 +529,24 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
         if restarts:
             a = age[idx]
             stall = ((used[idx] < restarts) & ~far[idx] & (a >= WINDOW)
-                     & slow(ea, ring[idx, a % WINDOW], tol))
+                     & slow(ea, ring[idx, a % WINDOW], tol, _horizon(max_iter - sweep)))
             if stall.any():
                 # stalled solves: keep their best pose, restart from the next start
                 s = np.flatnonzero(stall)
                 g = idx[s]
-                better = ea[s] < best_err[g]
+                better = ea[s] < best_err[g] * _BETTER      # (ea[s] > tol: stalled)
                 best_err[g[better]] = ea[s][better]
                 best_th[g[better]] = sub[s][better]
+                keep = sub[s][:, inert]
                 sub = sub.copy()
                 used[g] += 1
                 sub[s] = start_poses(lo, hi, used[g])
+                sub[s[:, None], inert] = keep   # DOFs that cannot move the effector stay
                 if restarts >= 2:               # the last restart resumes the best pose
                     last = used[g] == restarts
                     sub[s[last]] = best_th[g[last]]
                 age[g] = 0
+                n_aa[g] = 0
                 Cs = chain._frames(sub[s])
                 C = C.copy()
                 C[s] = Cs
@@ -395,7 +555,7 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
             a = age[idx]
             ring[idx, a % WINDOW] = ea
             age[idx] = a + 1
-        better = ea < best_err[idx]
+        better = (ea < best_err[idx] * _BETTER) | ~(ea > tol)
         best_err[idx[better]] = ea[better]
         best_th[idx[better]] = sub[better]
         err[idx] = ea
@@ -415,13 +575,21 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
         if accelerate:
             # Hooke–Jeeves pattern move as a line search: near full extension CCD
             # creeps in one direction; try longer steps ω = 1, 2, 4 … 64 along this
-            # sweep's change and keep the best pose (the sweep's own included), all
+            # sweep's change, and Anderson's secant candidate (a zigzag across a
+            # valley), and keep the best pose (the sweep's own included), all
             # candidates' frames in one call
             delta = np.mod(new - sub + np.pi, 2.0 * np.pi) - np.pi
-            rows = np.empty((new.shape[0], len(_OMEGAS) + 1, m))       # (nb, 8, m)
+            na = n_aa[idx]
+            cand, ok, dg, df = _anderson(new, delta, g_aa[idx], f_aa[idx], dg_aa[idx],
+                                         df_aa[idx], na)
+            n_aa[idx] = np.minimum(na + 1, 2)
+            g_aa[idx], f_aa[idx], dg_aa[idx], df_aa[idx] = new, delta, dg, df
+            rows = np.empty((new.shape[0], len(_OMEGAS) + 2, m))       # (nb, 9, m)
             rows[:, 0] = new
-            rows[:, 1:] = _wrap_clip(new[:, None, :] + _OMEGA_COL * delta[:, None, :],
-                                     lo, hi, fulla, _limit_mode(fulla))
+            rows[:, 1:-1] = new[:, None, :] + _OMEGA_COL * delta[:, None, :]
+            rows[:, -1] = cand
+            rows[:, 1:] = _wrap_clip(rows[:, 1:], lo, hi, fulla, _limit_mode(fulla))
+            rows[~ok, -1] = new[~ok]           # no candidate: a copy (a tie goes to row 0)
             Cc = chain._frames(rows)
             D = Cc[:, :, -1, :3, :] @ chain._H_end[:, 3] - tt[:, None, :]
             j = np.argmin(np.einsum("...j,...j->...", D, D), axis=1)

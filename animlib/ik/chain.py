@@ -7,6 +7,8 @@ joint's rest frame; limits ``lower ≤ θ ≤ upper`` are per DOF.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
@@ -19,6 +21,21 @@ __all__ = ["Hinge", "Ball", "Fixed", "Chain", "chain_positions", "limit_violatio
 
 
 _I4 = np.eye(4)
+
+
+class _Scalars(NamedTuple):
+    """Per-chain constants of the solvers' one-target paths (see :attr:`Chain._scalars`)."""
+
+    lower: list                 # the limits, as Python floats
+    upper: list
+    full: list                  # DOFs without a limit (range >= 2π), as Python bools
+    full_array: np.ndarray      # the same, (m,) bool (read-only)
+    zero: np.ndarray            # the rest pose of :meth:`Chain.zero`, (m,) (read-only)
+    zero_list: list             # the same, as Python floats
+    zero_frames: np.ndarray     # its DOF frames (:meth:`Chain._frames`), (m + 1, 4, 4) (read-only)
+    root: list                  # joint 0's position in the base frame (x, y, z)
+    inert: list                 # DOFs that cannot move the effector in any pose (indices)
+    end_column: np.ndarray      # ``_H_end[:, 3]``, (4,): the effector of the last DOF frame
 
 
 @dataclass(frozen=True)
@@ -235,6 +252,30 @@ class Chain:
     def reach(self) -> float:
         """The largest distance from joint 0 to the end effector."""
         return self._reach
+
+    @cached_property
+    def _scalars(self) -> _Scalars:
+        """Constants of the chain that a one-target solve would otherwise rebuild on every
+        call (limits as lists, the rest pose and its frames, …); computed once, on first
+        use: a chain does not change after construction."""
+        full = (self.upper - self.lower) >= 2.0 * np.pi - 1e-12
+        zero = np.clip(np.zeros(self.n_dofs), self.lower, self.upper)
+        frames = self._frames(zero)
+        end = self._H_end[:, 3].copy()
+        for a in (full, zero, frames, end):
+            a.flags.writeable = False
+        # the last DOFs whose axis the effector lies on (or whose pivot it is) in every pose,
+        # e.g. a twist about the last bone: q is the effector in DOF k's frame, which the
+        # inert DOFs after k do not move
+        inert = []
+        q = self._H_end[:3, 3]
+        for k in range(self.n_dofs - 1, -1, -1):
+            if _norm(np.cross(self.dof_axis[k], q)) > 1e-12 * max(self._reach, 1e-300):
+                break
+            inert.append(k)
+            q = self._G[k, :3, :3] @ q + self._G[k, :3, 3]
+        return _Scalars(self.lower.tolist(), self.upper.tolist(), full.tolist(), full, zero,
+                        zero.tolist(), frames, self.offsets[0].tolist(), inert[::-1], end)
 
     def zero(self, *, shape=()) -> np.ndarray:
         """DOF angles of the rest pose (zero, clipped into the limits).

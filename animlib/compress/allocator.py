@@ -11,9 +11,14 @@ nearest code spends the error budget blindly: the tolerance is a bound on the wo
 sample, and a coarser step is refused because of a few frames where the rounding errors
 of a joint's components happen to add up. There, the lowered component's code may move
 one step up or down, alone or together with one other component of the same joint moved
-one of its own steps (the worst frames are tried first, all moves of a batch of frames in
-one vectorised forward kinematics); a frame takes the first move that brings its subtree
-within the tolerance, and the coarser step is kept when every frame of the segment fits.
+one of its own steps (the worst frame is tried first, alone, then batches of 8 frames, all
+the moves of a batch in one vectorised forward kinematics); a frame takes the first move that
+brings its subtree within the tolerance, and the coarser step is kept when every frame of the
+segment fits (a segment gives up at its first frame that no move fixes).
+
+The round robin starts at the coarsest rate at which every component at once keeps the
+skeleton within half the tolerance (:meth:`_Allocator._start`): the rounds above it would all
+be accepted, so this gives the same allocation in fewer trials.
 The codes stay integers on their steps, so the byte format and the decoder do not change;
 a moved code costs a slightly larger prediction residual. On the three CMU takes at 24 fps
 and 0.01 cm this stores 10.6 % fewer bytes than nearest rounding (18.6:1 → 20.8:1; at 120 fps
@@ -72,6 +77,7 @@ class _Allocator:
             self.of_joint.setdefault(jj, []).append(i)
         self.seg_of = np.searchsorted(starts, np.arange(self.F), side="right") - 1
         self.V = shell_points(shell_distance=distance).T
+        self.raw_points = model_raw[..., :3, :] @ self.V               # (F, J, 3, vertices)
         J = skeleton.n_joints
         par = skeleton.parents
         depth = skeleton.depth
@@ -117,7 +123,7 @@ class _Allocator:
         sub_model[:, 0] = local_j if p < 0 else self.model[:, p] @ local_j
         for pi, ii, idx in steps:          # one step per depth level of the subtree
             sub_model[:, ii] = sub_model[:, pi] @ self.local[:, idx]
-        d = (self.raw[:, order] - sub_model)[..., :3, :] @ self.V
+        d = self.raw_points[:, order] - sub_model[..., :3, :] @ self.V
         err = np.sqrt((d * d).sum(axis=-2)).max(axis=-1)            # (F, n)
         return order, sub_model, err
 
@@ -156,17 +162,23 @@ class _Allocator:
             self.failed[c] = self.stamp
         return int(ok.sum())
 
-    def _trial_frames(self, j, local_j, fr):
-        """:meth:`trial` on the frames ``fr`` only: their subtree model matrices and errors."""
+    def _trial_moves(self, j, local, fr):
+        """Shell errors of ``j``'s subtree at the frames ``fr (n,)`` for ``O`` candidate local
+        transforms of ``j`` per frame (``local (O, n, 4, 4)``): the subtree below ``j`` does
+        not change, so its transforms relative to ``j`` and their shell points are computed
+        once and every candidate costs one product per joint. Returns ``A (O, n, 4, 4)`` (``j``'s
+        model matrices), ``rel (n, m, 4, 4)`` (the subtree relative to ``j``: its model
+        matrices are ``A @ rel``) and the errors ``(O, n)``."""
         order, steps = self.subtree[j]
         p = self.par[j]
-        sub = np.empty((len(fr), len(order), 4, 4))
-        sub[:, 0] = local_j if p < 0 else self.model[fr, p] @ local_j
+        rel = np.empty((len(fr), len(order), 4, 4))
+        rel[:, 0] = np.eye(4)
         loc = self.local[fr]
         for pi, ii, idx in steps:
-            sub[:, ii] = sub[:, pi] @ loc[:, idx]
-        d = (self.raw[fr][:, order] - sub)[..., :3, :] @ self.V
-        return sub, np.sqrt((d * d).sum(axis=-2)).max(axis=-1).max(axis=-1)
+            rel[:, ii] = rel[:, pi] @ loc[:, idx]
+        A = local if p < 0 else self.model[fr, p][None] @ local
+        d = self.raw_points[fr][:, order][None] - A[:, :, None, :3, :] @ (rel @ self.V)[None]
+        return A, rel, np.sqrt((d * d).sum(axis=-2)).max(axis=-1).max(axis=-1)
 
     def _repair(self, c, bits, tb, x, fe, sub_model, bad):
         """Frames over the tolerance after lowering component ``c``: try its code one step up
@@ -195,24 +207,25 @@ class _Allocator:
         seg = self.seg_of[fr]
         dead = np.zeros(len(self.starts), bool)
         todo = np.argsort(-fe[fr], kind="stable")           # the worst frames first
-        picks = {}
+        picks, size = {}, 1                   # the worst frame alone first: it often decides
         while len(todo):
             todo = todo[~dead[seg[todo]]]
-            batch, todo = todo[:8], todo[8:]
+            batch, todo = todo[:size], todo[size:]
+            size = 8
             if not len(batch):
                 break
             n = len(batch)
             v = {t: (base[t][batch][None] + delta[t][:, batch]).reshape(O * n, -1)
                  for t in _TARGETS}
             rot = _unfold(v["rotation"][:, 1:]) if self.folded[j] else v["rotation"]
-            local = _sqt_to_matrix_impl(v["scale"], rot, v["translation"])
-            sm, e = self._trial_frames(j, local, np.tile(fr[batch], O))
-            fixed = (e <= self.tol).reshape(O, n)
+            local = _sqt_to_matrix_impl(v["scale"], rot, v["translation"]).reshape(O, n, 4, 4)
+            A, rel, e = self._trial_moves(j, local, fr[batch])
+            fixed = e <= self.tol
             dead[seg[batch[~fixed.any(axis=0)]]] = True
             for i in np.flatnonzero(fixed.any(axis=0)):
                 o = int(fixed[:, i].argmax())                 # the first option that fits
                 f, row = fr[batch[i]], o * n + i
-                x[f], fe[f], sub_model[f] = v[tgt][row, k], e[row], sm[row]
+                x[f], fe[f], sub_model[f] = v[tgt][row, k], e[o, i], A[o, i] @ rel[i]
                 picks[int(batch[i])] = (o, row, v)
         moved = []
         for _, t2, k2 in others:
@@ -238,6 +251,30 @@ class _Allocator:
         for k, v in vals.items():
             self.values[k][:] = v
 
+    def _start(self, levels_of):
+        """The rate the round robin starts from: the coarsest at which every component at once
+        keeps the whole skeleton within half the tolerance. The rounds from the top rate down
+        to it would all be accepted (the errors there are far below the tolerance), so starting
+        here gives the same allocation in fewer trials; the state is set to it."""
+        rate = self.top
+        for r in range(self.top - 1, -1, -1):
+            vals = {t: v.copy() for t, v in self.values.items()}
+            for c, (t, j, k) in enumerate(self.comps):
+                vals[t][j][:, k] = levels_of[c][r]
+            rot = vals["rotation"].copy()
+            rot[self.folded] = _unfold(rot[self.folded][..., 1:])
+            local = _sqt_to_matrix_impl(vals["scale"], rot, vals["translation"]).swapaxes(0, 1)
+            model = forward_kinematics(self.sk, local)
+            d = (self.raw - model)[..., :3, :] @ self.V
+            if np.sqrt((d * d).sum(axis=-2)).max() > 0.5 * self.tol:
+                break
+            rate = r
+        for c, (t, j, k) in enumerate(self.comps):
+            self.values[t][j][:, k] = levels_of[c][rate]
+        self.local = self._local_all()
+        self.model = forward_kinematics(self.sk, self.local)
+        return rate
+
     def run(self, levels_of, cost, max_rounds=80, rebalance=None):
         """Allocate the bit rates; ``levels_of[c]`` is component c's decoded ``(B, F)``.
 
@@ -251,7 +288,7 @@ class _Allocator:
            buys error budget for all its descendants.
         """
         S = len(self.starts)
-        bits = np.full((len(self.comps), S), self.top)
+        bits = np.full((len(self.comps), S), self._start(levels_of))
         seq = sorted(range(len(self.comps)), key=lambda c: -self.sk.depth[self.comps[c][1]])
         self._lower(bits, levels_of, seq, max_rounds)
 

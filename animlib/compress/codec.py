@@ -69,9 +69,9 @@ def compress(clip, pose: Pose | None = None, fps: float | None = None, *,
         (:data:`SEGMENT_FRAMES` by default).
     rebalance : bool
         Second stage of the ``"segments"`` bit allocation: refine one component, coarsen
-        the others again, keep it while the clip shrinks (about 1.5 times slower). Off by
-        default: with the rounding search it no longer pays (the three CMU takes at 24 fps:
-        11 988 bytes with it, 11 986 without).
+        the others again, keep it while the clip shrinks (slower). Off by default: with the
+        rounding search it no longer pays (the three CMU takes at 24 fps: 11 988 bytes with
+        it, 11 986 without).
     rounding : {"search", "nearest"}
         How the ``"segments"`` method rounds values to codes: ``"nearest"`` rounds every
         value to its nearest code; ``"search"`` (default) lets the codes of the frames that

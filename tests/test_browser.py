@@ -170,12 +170,24 @@ def _run_all(page, name: str, base: str, token: str, timeout: float = 120) -> No
     # On a busy machine the first click can land before the notebook panel has the focus or the
     # kernel's connection is up (the menu item is then disabled): focus the notebook, retry, and
     # give the kernel longer each time.
+    def take_kernel() -> bool:
+        """JupyterLab asks for a kernel when it cannot tell (or when Run All meets a kernel
+        that is not connected yet): take its proposal and wait for that kernel to be idle.
+        Pressing Escape there would leave the notebook without a kernel."""
+        select = page.locator(".jp-Dialog button", has_text=re.compile(r"^Select$"))
+        if not select.count():
+            return False
+        select.first.click()
+        try:
+            page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']",
+                                   timeout=60_000)
+        except PlaywrightTimeout:
+            pass
+        return True
+
     for attempt in range(5):
         page.wait_for_timeout(1000 + 1000 * attempt)
-        select = page.locator(".jp-Dialog button", has_text=re.compile(r"^Select$"))
-        if select.count():  # JupyterLab asks for a kernel when it cannot tell: take its proposal
-            select.first.click()
-            page.wait_for_timeout(1000)
+        take_kernel()
         try:
             # the notebook's own tab: activates its panel (nothing inside the notebook is hit)
             page.locator(".lm-DockPanel-tabBar .lm-TabBar-tab",
@@ -187,12 +199,15 @@ def _run_all(page, name: str, base: str, token: str, timeout: float = 120) -> No
         except PlaywrightTimeout:
             page.keyboard.press("Escape")
             continue
-        deadline = time.monotonic() + 15 + 10 * attempt
+        deadline = time.monotonic() + 20 + 15 * attempt
         while time.monotonic() < deadline and not _started(page):
+            if take_kernel():
+                break                   # the kernel came late: Run All again
             page.wait_for_timeout(300)
         if _started(page):
             break
-        page.keyboard.press("Escape")  # close whatever menu or dialog is in the way
+        if not take_kernel():
+            page.keyboard.press("Escape")  # close whatever menu is in the way
     else:
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         shot = ARTIFACTS / f"{Path(name).stem}-run-all-did-not-start.png"

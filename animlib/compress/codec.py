@@ -77,7 +77,7 @@ def compress(clip, pose: Pose | None = None, fps: float | None = None, *,
         value to its nearest code; ``"search"`` (default) lets the codes of the frames that
         stop a coarser step move one step from the nearest where that keeps the frame within
         the tolerance (:mod:`animlib.compress.allocator`; 10.6 % smaller on the CMU takes
-        at 24 fps, two to three times slower). The byte format is the same.
+        at 24 fps, about 1.6 times slower). The byte format is the same.
     max_rounds : int
         Tightening rounds of the ``"keys"`` method.
     workers : int, optional

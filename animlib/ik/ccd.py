@@ -289,8 +289,7 @@ def _ccd_one(chain, th, C, e, t, tol, max_iter, damping, max_step, accelerate, r
     path of :func:`ccd`."""
     sc = chain._scalars
     lo, hi, full = sc.lower, sc.upper, sc.full
-    lim_a = (chain.lower, chain.upper, sc.full_array,
-             "wrap" if all(full) else "mixed" if any(full) else "clip")
+    lim_a = (chain.lower, chain.upper, sc.full_array, _limit_mode(sc.full_array))
     two_pi, pi = 2.0 * math.pi, math.pi
     m = len(lo)
     H = sc.end_column
@@ -504,10 +503,11 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
         return _ccd_single(chain, tf[0], thf[0], tol, max_iter, damping, max_step, accelerate,
                            restarts, prob, lead, C0[0])
     far = hopeless(chain, tf, tol)
-    inert = chain._scalars.inert
+    sc = chain._scalars
+    inert = sc.inert
     lo, hi = chain.lower, chain.upper
-    fulla = (hi - lo) >= 2.0 * np.pi - 1e-12
-    limits = (lo.tolist(), hi.tolist(), fulla.tolist())
+    fulla, mode = sc.full_array, _limit_mode(sc.full_array)
+    limits = (sc.lower, sc.upper, sc.full)
     err = np.zeros(n_solves)
     iters = np.zeros(n_solves, dtype=np.int64)
     used = np.zeros(n_solves, dtype=np.int64)
@@ -588,7 +588,7 @@ def ccd(subject, target, *, pose=None, end=None, start=None, joints=None, end_of
             rows[:, 0] = new
             rows[:, 1:-1] = new[:, None, :] + _OMEGA_COL * delta[:, None, :]
             rows[:, -1] = cand
-            rows[:, 1:] = _wrap_clip(rows[:, 1:], lo, hi, fulla, _limit_mode(fulla))
+            rows[:, 1:] = _wrap_clip(rows[:, 1:], lo, hi, fulla, mode)
             rows[~ok, -1] = new[~ok]           # no candidate: a copy (a tie goes to row 0)
             Cc = chain._frames(rows)
             D = Cc[:, :, -1, :3, :] @ chain._H_end[:, 3] - tt[:, None, :]

@@ -301,8 +301,8 @@ def _dls_one(chain, th, t, tol, max_iter, damping, clamp, restarts, far, kick, C
     """:func:`dls` for one position target on Python floats (numpy only for the FK):
     the batch path's arithmetic, from angles ``th`` with frames ``C0``. Returns the best
     angles (m,) and their frames, iterations, history, restarts."""
-    lo, hi = chain.lower.tolist(), chain.upper.tolist()
-    full = ((chain.upper - chain.lower) >= 2.0 * np.pi - 1e-12).tolist()
+    sc = chain._scalars
+    lo, hi, full = sc.lower, sc.upper, sc.full
     two_pi = 2.0 * np.pi
     m = len(lo)
     tx, ty, tz = t.tolist()
